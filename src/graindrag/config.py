@@ -1,0 +1,256 @@
+"""Validated, unit-aware parameters: the one place that knows every default and range.
+
+All values are SI inside. Any numeric field also accepts a string with a unit
+(``speed="103 cm/s"``). Unknown names are errors. Defaults are the paper's
+(Potiguar & Ding, PRE 88, 012204 (2013)); where the paper leaves a choice open the option
+is named here and its default documented:
+
+* ``Numerics.dt``: the paper's "time step of 0.001" has no stated unit. ``"auto"`` (default)
+  takes ``t_c / dt_fraction`` with the Hertz collision time ``t_c`` of two small grains at the
+  run's largest expected relative speed.
+* ``Bed.settle_ke``: the paper's "1e-4 J per disk" would be a speed of ~2 m/s, so it cannot be
+  literal; the default criterion is the mean kinetic energy per disk divided by
+  ``m g d`` (mean grain) below ``1e-6``.
+* ``Contact.wall_*``: the wall law defaults to the grain-grain law against a flat wall of
+  infinite mass.
+* ``Contact.clamp_attractive``: an attractive normal force (damping while separating) is
+  clamped at zero by default.
+* ``Contact.friction``: ``"coulomb"`` (the paper's pure Coulomb) or ``"regularized"``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+from .units import to_si
+
+
+def _unit(unit: str) -> BeforeValidator:
+    return BeforeValidator(lambda v: to_si(v, unit))
+
+
+Length = Annotated[float, _unit("m")]
+Mass = Annotated[float, _unit("kg")]
+Speed = Annotated[float, _unit("m/s")]
+Time = Annotated[float, _unit("s")]
+Accel = Annotated[float, _unit("m/s^2")]
+Angle = Annotated[float, _unit("radian")]
+Stiffness = Annotated[float, _unit("N/m^1.5")]
+Damping = Annotated[float, _unit("N*s/m^1.5")]
+LinearDamping = Annotated[float, _unit("N*s/m")]
+
+SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
+Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon"]
+
+
+class Section(BaseModel):
+    """Base of every config section: strict names, no NaN/inf, validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+
+
+class Grains(Section):
+    """The bidisperse grain species (paper: 0.30/0.34 cm, 34.9/50.8 mg, 50-50)."""
+
+    diameters: tuple[Length, Length] = (0.0030, 0.0034)
+    masses: tuple[Mass, Mass] = (34.9e-6, 50.8e-6)
+    fraction_small: float = Field(0.5, ge=0.0, le=1.0)
+
+    @model_validator(mode="after")
+    def _positive(self) -> Grains:
+        for name, values in (("diameters", self.diameters), ("masses", self.masses)):
+            for v in values:
+                if not v > 0.0:
+                    raise ValueError(f"grains.{name} must be > 0, got {values}")
+        return self
+
+    @property
+    def d_small(self) -> float:
+        return min(self.diameters)
+
+    @property
+    def d_mean(self) -> float:
+        f = self.fraction_small
+        return f * self.diameters[0] + (1.0 - f) * self.diameters[1]
+
+    @property
+    def m_mean(self) -> float:
+        f = self.fraction_small
+        return f * self.masses[0] + (1.0 - f) * self.masses[1]
+
+
+class Contact(Section):
+    """Contact law, Eqs. (1)-(2) of the paper, and the named choices it leaves open."""
+
+    kappa: Stiffness = Field(1.04e5, gt=0.0, description="Hertz hardness, N/m^1.5")
+    sigma: Damping = Field(7.28e-2, ge=0.0, description="normal damping, N s/m^1.5")
+    mu_grain: float = Field(0.10, ge=0.0, le=10.0, description="grain-grain friction")
+    mu_intruder: float = Field(0.27, ge=0.0, le=10.0, description="grain-intruder friction")
+    mu_wall: float | None = Field(None, ge=0.0, le=10.0, description="default: mu_grain")
+    kappa_wall: Stiffness | None = Field(None, gt=0.0, description="default: kappa")
+    sigma_wall: Damping | None = Field(None, ge=0.0, description="default: sigma")
+    clamp_attractive: bool = True
+    friction: Literal["coulomb", "regularized"] = "coulomb"
+    gamma_t: LinearDamping = Field(
+        0.5, gt=0.0, description="slope of the regularized friction law, N s/m"
+    )
+
+
+class Container(Section):
+    """Flat walls at x = 0 and x = width and a floor at y = 0; no lid."""
+
+    width: Length = Field(1.0, gt=0.0, le=100.0)
+    gravity: Accel = Field(9.81, ge=0.0, le=1000.0)
+
+
+class Intruder(Section):
+    """The intruder's shape; the drag speed and depth are in :class:`Drag`."""
+
+    shape: Shape = "circle"
+    diameter: Length = Field(0.0254, gt=0.0, le=10.0)
+    semi_major: Length | None = Field(None, gt=0.0, description="ellipse; default diameter/2")
+    semi_minor: Length | None = Field(None, gt=0.0, description="ellipse; default diameter/4")
+    angle_of_attack: Angle = Field(0.0, ge=-math.pi, le=math.pi)
+    vertices: list[tuple[Length, Length]] | None = Field(
+        None, description="polygon vertices about the reference point (m)"
+    )
+
+    @model_validator(mode="after")
+    def _shape_params(self) -> Intruder:
+        if self.shape == "polygon" and not self.vertices:
+            raise ValueError("intruder.vertices is required for shape 'polygon' (>= 3 points)")
+        return self
+
+
+class Bed(Section):
+    """Random generation and settling of the bed."""
+
+    grains: int = Field(31276, ge=1, le=50_000_000, description="number of grains")
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+    fill_fraction: float = Field(
+        0.40, gt=0.0, le=0.6, description="area fraction of the random generation region"
+    )
+    settle_ke: float = Field(
+        1e-6, gt=0.0, le=1.0, description="at rest when mean KE per disk < settle_ke*m*g*d"
+    )
+    settle_max_time: Time = Field(20.0, gt=0.0, description="give up settling after this")
+    settle_min_time: Time = Field(0.05, ge=0.0, description="settle at least this long")
+    relax_time: Time = Field(0.02, ge=0.0, description="relaxation after the intruder is placed")
+    surface_column: Length = Field(
+        0.02, gt=0.0, description="column width for the free-surface height"
+    )
+
+
+class Drag(Section):
+    """The drag phase: constant horizontal speed at depth below the settled free surface."""
+
+    speed: Speed = Field(1.03, gt=0.0, le=100.0)
+    depth: Length = Field(0.0375, gt=0.0)
+    travel: Length | None = Field(None, gt=0.0, description="default 270 d_small")
+    start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
+
+
+class Measure(Section):
+    """What is recorded during the drag and how often."""
+
+    sample_interval: Time | None = Field(
+        None, gt=0.0, description="time between samples; default 1 mm of travel"
+    )
+    transient: Length | None = Field(
+        None, ge=0.0, description="travel excluded from averages; default 4 intruder diameters"
+    )
+    profile_bins: int = Field(36, ge=2, le=3600)
+    field_window: tuple[Length, Length] = (0.30, 0.30)
+    field_cell: Length = Field(0.005, gt=0.0)
+    snapshots: int = Field(4, ge=0, le=1000, description="configurations stored in the result")
+    block_count: int = Field(10, ge=2, le=1000, description="blocks for the standard error")
+
+
+class Numerics(Section):
+    """Time step, neighbour lists, threads and blow-up thresholds."""
+
+    dt: Literal["auto"] | Time = "auto"
+    dt_fraction: float = Field(50.0, ge=10.0, le=1e6, description="dt = t_c / dt_fraction")
+    dt_speed: Speed | None = Field(
+        None, gt=0.0, description="relative speed for t_c; default max(2 V, 1 m/s)"
+    )
+    skin: Length = Field(3.0e-4, gt=0.0, description="Verlet skin")
+    intruder_skin: Length = Field(3.0e-3, gt=0.0, description="skin of intruder candidates")
+    threads: int | None = Field(None, ge=1, le=1024, description="default: all cores")
+    max_overlap: float = Field(0.6, gt=0.0, le=2.0, description="blow-up: overlap/radius")
+    max_speed: Speed = Field(100.0, gt=0.0, description="blow-up: grain speed")
+
+
+class RunConfig(Section):
+    """Everything one drag run needs."""
+
+    grains: Grains = Grains()
+    contact: Contact = Contact()
+    container: Container = Container()
+    intruder: Intruder = Intruder()
+    bed: Bed = Bed()
+    drag: Drag = Drag()
+    measure: Measure = Measure()
+    numerics: Numerics = Numerics()
+
+    def resolved_travel(self) -> float:
+        return self.drag.travel if self.drag.travel is not None else 270 * self.grains.d_small
+
+    def resolved_start_x(self) -> float:
+        if self.drag.start_x is not None:
+            return self.drag.start_x
+        return 1.5 * self.intruder.diameter
+
+    def resolved_transient(self) -> float:
+        if self.measure.transient is not None:
+            return self.measure.transient
+        return min(4.0 * self.intruder.diameter, 0.5 * self.resolved_travel())
+
+    def resolved_sample_interval(self) -> float:
+        if self.measure.sample_interval is not None:
+            return self.measure.sample_interval
+        return 1e-3 / self.drag.speed
+
+    @model_validator(mode="after")
+    def _geometry(self) -> RunConfig:
+        width = self.container.width
+        start = self.resolved_start_x()
+        travel = self.resolved_travel()
+        half = 0.5 * self.intruder.diameter
+        if start - half <= 0.0:
+            raise ValueError(
+                f"drag.start_x={start:g} m puts the intruder into the left wall: it must be "
+                f"> {half:g} m (half the intruder diameter)"
+            )
+        if start + travel + half >= width:
+            raise ValueError(
+                f"drag.travel={travel:g} m from start_x={start:g} m runs into the right wall: "
+                f"travel must be < {width - start - half:g} m for container.width={width:g} m"
+            )
+        if self.resolved_transient() >= travel:
+            raise ValueError(
+                f"measure.transient={self.resolved_transient():g} m must be < the travel "
+                f"{travel:g} m"
+            )
+        return self
+
+
+def flatten_for_attrs(cfg: BaseModel, prefix: str = "") -> dict[str, Any]:
+    """Flat ``section.name -> value`` mapping for NetCDF attributes (None as 'default')."""
+    out: dict[str, Any] = {}
+    for name, value in cfg:
+        key = f"{prefix}{name}"
+        if isinstance(value, BaseModel):
+            out.update(flatten_for_attrs(value, key + "."))
+        elif value is None:
+            out[key] = "default"
+        elif isinstance(value, bool):
+            out[key] = int(value)
+        elif isinstance(value, (tuple, list)):
+            out[key] = str(list(value))
+        else:
+            out[key] = value
+    return out

@@ -1,0 +1,75 @@
+"""Row indices of the structure-of-arrays state shared by kernels and orchestration.
+
+The grain state lives in a few 2D float64 arrays whose rows are contiguous per-particle
+fields, so a kernel takes ``dyn[X]`` as a contiguous 1D view and a permutation touches every
+field in one loop.
+"""
+
+# dyn: (N_DYN, N) dynamic state
+X = 0
+Y = 1
+VX = 2
+VY = 3
+W = 4
+N_DYN = 5
+
+# prop: (N_PROP, N) per-grain constants
+RAD = 0
+INV_M = 1
+INV_I = 2
+N_PROP = 3
+
+# frc: (N_FRC, N) force and torque on each grain (contacts only; gravity enters the kick)
+FX = 0
+FY = 1
+TQ = 2
+N_FRC = 3
+
+# ist: intruder state (float64 vector)
+I_X = 0
+I_Y = 1
+I_VX = 2
+I_VY = 3
+I_XREF = 4  # position when the intruder candidate list was built
+I_YREF = 5
+I_DISP0 = 6  # grains' max displacement (since the grain list build) at that moment
+N_IST = 7
+
+# acc: intruder force accumulators, summed over the steps since the last reset
+A_FX = 0  # total force exerted by the grains on the intruder
+A_FY = 1
+A_TQ = 2  # torque about the reference point (the intruder does not rotate)
+A_N = 3  # contact count
+A_FX_TOP = 4  # contact point above the horizontal line through the reference point
+A_FY_TOP = 5
+A_N_TOP = 6
+A_FX_BOT = 7
+A_FY_BOT = 8
+A_N_BOT = 9
+A_STEPS = 10  # number of steps summed
+N_ACC = 11
+
+# per-face and per-angular-bin accumulators: (n, N_PROF) with columns
+P_FX = 0
+P_FY = 1
+P_N = 2
+N_PROF = 3
+
+# stats: int64 counters
+S_REBUILDS = 0
+S_INTRUDER_REBUILDS = 1
+S_CAPACITY = 2
+S_STEPS = 3
+N_STATS = 4
+
+# diag: float64 diagnostics of a failure
+D_STEP = 0  # step index within the advance call
+D_I = 1  # grain id (original numbering)
+D_J = 2  # other grain id, or -1 wall, -2 intruder
+D_VALUE = 3  # overlap / radius, or speed
+N_DIAG = 4
+
+# status codes returned by the stepper
+OK = 0
+OVERLAP_BLOWUP = 1
+NONFINITE = 2

@@ -1,0 +1,194 @@
+"""Cell list, spatial re-sort and half Verlet list (each pair stored once, j > i).
+
+At each rebuild the grains are re-sorted by cell (row-major), so neighbours in space are
+neighbours in memory; then a half list with skin is built in parallel over fixed chunks of
+grains (no write races: grain i only writes its own row). The list reports overflow of its
+fixed row capacity instead of truncating; the caller grows it and rebuilds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .layout import N_DYN, N_PROP, RAD, X, Y
+
+
+@nb.njit(cache=True)
+def chunk_bounds(n: int, nchunk: int) -> np.ndarray:
+    """Split range(n) into ``nchunk`` contiguous, nearly equal chunks (static schedule)."""
+    bounds = np.empty(nchunk + 1, dtype=np.int64)
+    for c in range(nchunk + 1):
+        bounds[c] = (n * c) // nchunk
+    return bounds
+
+
+@nb.njit(cache=True)
+def cell_grid(dyn: np.ndarray, n: int, cell_min: float):
+    """Bounding box of the grains and a grid of square-ish cells no smaller than ``cell_min``."""
+    x = dyn[X]
+    y = dyn[Y]
+    xmin = x[0]
+    xmax = x[0]
+    ymin = y[0]
+    ymax = y[0]
+    for i in range(1, n):
+        xi = x[i]
+        yi = y[i]
+        if xi < xmin:
+            xmin = xi
+        if xi > xmax:
+            xmax = xi
+        if yi < ymin:
+            ymin = yi
+        if yi > ymax:
+            ymax = yi
+    nx = max(1, int((xmax - xmin) / cell_min))
+    ny = max(1, int((ymax - ymin) / cell_min))
+    csx = max((xmax - xmin) / nx, cell_min)
+    csy = max((ymax - ymin) / ny, cell_min)
+    return xmin, ymin, csx, csy, nx, ny
+
+
+@nb.njit(cache=True, inline="always")
+def cell_of(xi: float, yi: float, x0: float, y0: float, csx: float, csy: float, nx: int, ny: int):
+    """Cell coordinates of a point, clamped to the grid."""
+    cx = int((xi - x0) / csx)
+    cy = int((yi - y0) / csy)
+    if cx < 0:
+        cx = 0
+    elif cx >= nx:
+        cx = nx - 1
+    if cy < 0:
+        cy = 0
+    elif cy >= ny:
+        cy = ny - 1
+    return cx, cy
+
+
+@nb.njit(cache=True, parallel=True)
+def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
+    """Counting-sort the grains by cell (stable), permute every field; return cell starts."""
+    ncell = nx * ny
+    cell = np.empty(n, dtype=np.int64)
+    x = dyn[X]
+    y = dyn[Y]
+    for i in range(n):
+        cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
+        cell[i] = cy * nx + cx
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    perm = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell[i]
+        perm[fill[c]] = i
+        fill[c] += 1
+    bounds = chunk_bounds(n, nchunk)
+    tmp_d = np.empty((N_DYN, n))
+    tmp_p = np.empty((N_PROP, n))
+    tmp_id = np.empty(n, dtype=ids.dtype)
+    for ch in nb.prange(nchunk):
+        for k in range(bounds[ch], bounds[ch + 1]):
+            src = perm[k]
+            for f in range(N_DYN):
+                tmp_d[f, k] = dyn[f, src]
+            for f in range(N_PROP):
+                tmp_p[f, k] = prop[f, src]
+            tmp_id[k] = ids[src]
+    for ch in nb.prange(nchunk):
+        for k in range(bounds[ch], bounds[ch + 1]):
+            for f in range(N_DYN):
+                dyn[f, k] = tmp_d[f, k]
+            for f in range(N_PROP):
+                prop[f, k] = tmp_p[f, k]
+            ids[k] = tmp_id[k]
+    return start
+
+
+@nb.njit(cache=True, parallel=True)
+def build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk):
+    """Fill ``nbr[i, :nnb[i]]`` with grains j > i within r_i + r_j + skin.
+
+    Requires grains sorted by :func:`sort_by_cell`. Returns the largest row length needed;
+    if it exceeds ``nbr.shape[1]`` the rows are incomplete and the caller must grow and retry.
+    """
+    cap = nbr.shape[1]
+    x = dyn[X]
+    y = dyn[Y]
+    r = prop[RAD]
+    bounds = chunk_bounds(n, nchunk)
+    need = np.zeros(nchunk, dtype=np.int64)
+    for ch in nb.prange(nchunk):
+        worst = 0
+        for i in range(bounds[ch], bounds[ch + 1]):
+            xi = x[i]
+            yi = y[i]
+            ri = r[i]
+            cx, cy = cell_of(xi, yi, x0, y0, csx, csy, nx, ny)
+            cnt = 0
+            for ey in range(max(cy - 1, 0), min(cy + 2, ny)):
+                row = ey * nx
+                for ex in range(max(cx - 1, 0), min(cx + 2, nx)):
+                    c = row + ex
+                    for j in range(max(start[c], i + 1), start[c + 1]):
+                        dx = xi - x[j]
+                        dy = yi - y[j]
+                        cut = ri + r[j] + skin
+                        if dx * dx + dy * dy < cut * cut:
+                            if cnt < cap:
+                                nbr[i, cnt] = j
+                            cnt += 1
+            nnb[i] = min(cnt, cap)
+            if cnt > worst:
+                worst = cnt
+        need[ch] = worst
+    return need.max()
+
+
+@nb.njit(cache=True)
+def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk):
+    """Re-sort by cell and rebuild the half list; grows ``nbr`` on overflow and returns it."""
+    cell_min = 2.0 * r_max + skin
+    x0, y0, csx, csy, nx, ny = cell_grid(dyn, n, cell_min)
+    start = sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk)
+    need = build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk)
+    while need > nbr.shape[1]:
+        nbr = np.empty((n, int(math.ceil(need * 1.25)) + 1), dtype=nbr.dtype)
+        need = build_half_list(
+            dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk
+        )
+    for i in range(n):
+        ref[0, i] = dyn[X, i]
+        ref[1, i] = dyn[Y, i]
+    return nbr
+
+
+@nb.njit(cache=True)
+def build_intruder_list(dyn, prop, n, ix, iy, reach, skin):
+    """Grains whose centre lies within ``reach + r_i + skin`` of the intruder reference point."""
+    x = dyn[X]
+    y = dyn[Y]
+    r = prop[RAD]
+    count = 0
+    for i in range(n):
+        cut = reach + r[i] + skin
+        dx = x[i] - ix
+        dy = y[i] - iy
+        if dx * dx + dy * dy < cut * cut:
+            count += 1
+    out = np.empty(count, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        cut = reach + r[i] + skin
+        dx = x[i] - ix
+        dy = y[i] - iy
+        if dx * dx + dy * dy < cut * cut:
+            out[k] = i
+            k += 1
+    return out

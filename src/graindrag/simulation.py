@@ -1,0 +1,347 @@
+"""One system and its documented step loop, with observers called on a step schedule.
+
+A :class:`Simulation` owns a :class:`~graindrag.state.GrainState`, the contact law, the
+container walls and an optional rigid intruder moving with a prescribed velocity. Each step
+is, in this order (see :mod:`graindrag.kernels.engine`):
+
+1. half kick and drift of the grains; the intruder moves with its prescribed velocity;
+2. neighbour lists rebuilt on the displacement criterion (grains re-sorted by cell);
+3. contact forces: grain-grain, walls, intruder (its measurements are accumulated here);
+4. second half kick and the blow-up check;
+5. observers due at this step, in the order they were attached.
+
+Observers are plain callables ``f(sim)`` attached with an interval in steps; all observers
+due on a step see the same state.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+
+from .config import Contact, Numerics
+from .kernels import contact as law
+from .kernels import engine
+from .kernels.diagnostics import contact_counts, elastic_energy
+from .kernels.layout import (
+    D_I,
+    D_J,
+    D_VALUE,
+    I_VX,
+    I_VY,
+    I_X,
+    I_Y,
+    N_ACC,
+    N_DIAG,
+    N_FRC,
+    N_IST,
+    N_PROF,
+    N_STATS,
+    OK,
+    OVERLAP_BLOWUP,
+    RAD,
+    X,
+    Y,
+)
+from .physics import hertz_contact_time
+from .state import GrainState
+
+if TYPE_CHECKING:
+    from .intruder import Outline
+
+Observer = Callable[["Simulation"], None]
+
+
+class SimulationBlowup(RuntimeError):
+    """The integration became unphysical; the message names the step, grains and value."""
+
+
+def available_threads() -> int:
+    """Cores Numba may use (its configured maximum)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def resolve_threads(threads: int | None) -> int:
+    """Validated thread count: ``None`` means all cores."""
+    most = available_threads()
+    if threads is None:
+        return most
+    if not 1 <= threads <= most:
+        raise ValueError(f"threads must be between 1 and {most} (cores available), got {threads}")
+    return int(threads)
+
+
+def auto_dt(m_small: float, kappa: float, speed: float, fraction: float) -> float:
+    """``t_c / fraction`` for two small grains colliding at ``speed`` (shortest contact)."""
+    return hertz_contact_time(0.5 * m_small, kappa, speed) / fraction
+
+
+def check_dt(dt: float, m_small: float, kappa: float, speed: float) -> None:
+    """Refuse a step above t_c/10 (t_c: two of the lightest grains meeting at ``speed``)."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite time > 0 s, got {dt}")
+    t_c = hertz_contact_time(0.5 * m_small, kappa, speed)
+    if dt > t_c / 10.0:
+        raise ValueError(
+            f"dt={dt:.3g} s is above t_c/10 = {t_c / 10:.3g} s (Hertz contact time of two of "
+            f"the lightest grains at {speed:.3g} m/s); use a smaller dt or dt='auto'"
+        )
+
+
+@dataclass
+class _Scheduled:
+    callback: Observer
+    every: int
+    next_step: int
+
+
+class Simulation:
+    """Grains + walls + optional intruder, advanced by the Numba engine."""
+
+    def __init__(
+        self,
+        state: GrainState,
+        *,
+        dt: float,
+        contact: Contact | None = None,
+        gravity: float = 9.81,
+        width: float | None = None,
+        intruder: Outline | None = None,
+        intruder_position: tuple[float, float] = (0.0, 0.0),
+        intruder_velocity: tuple[float, float] = (0.0, 0.0),
+        numerics: Numerics | None = None,
+        profile_bins: int = 36,
+    ) -> None:
+        contact = contact or Contact()
+        numerics = numerics or Numerics()
+        self.state = state
+        self.contact = contact
+        self.numerics = numerics
+        self.width = width
+        self.intruder = intruder
+        self.threads = resolve_threads(numerics.threads)
+        if not (math.isfinite(gravity) and gravity >= 0):
+            raise ValueError(f"gravity must be >= 0 m/s^2, got {gravity}")
+        m_min = float(state.mass.min())
+        check_dt(dt, m_min, contact.kappa, numerics.dt_speed or 1.0)
+        if contact.friction == "regularized":
+            ratio = contact.gamma_t * dt / m_min
+            if ratio >= 1.0:
+                raise ValueError(
+                    f"contact.gamma_t={contact.gamma_t:g} N s/m is unstable with dt={dt:.3g} s: "
+                    f"gamma_t*dt/m must be < 1, so gamma_t < {m_min / dt:.3g} N s/m"
+                )
+        self._check_inside(state, width)
+        self.dt = float(dt)
+        self.gravity = float(gravity)
+        self.step = 0
+        self.time = 0.0
+        n = state.n
+        self.frc = np.zeros((N_FRC, n))
+        self.ref = np.zeros((2, n))
+        self.nbr = np.zeros((n, 16), dtype=np.int32)
+        self.nnb = np.zeros(n, dtype=np.int32)
+        self.buf = np.zeros((self.threads if self.threads > 1 else 1, N_FRC, n))
+        self.stats = np.zeros(N_STATS, dtype=np.int64)
+        self.diag = np.zeros(N_DIAG)
+        self.acc = np.zeros(N_ACC)
+        if intruder is not None:
+            self.prims = np.ascontiguousarray(intruder.prims, dtype=np.float64)
+            nfaces = int(self.prims[:, 7].max()) + 1
+        else:
+            self.prims = np.zeros((0, 8))
+            nfaces = 1
+        self.faces = np.zeros((nfaces, N_PROF))
+        self.prof = np.zeros((profile_bins, N_PROF))
+        self.ist = np.zeros(N_IST)
+        self.ist[I_X], self.ist[I_Y] = intruder_position
+        self.ist[I_VX], self.ist[I_VY] = intruder_velocity
+        self.cp = self._contact_table(contact)
+        self.opt = np.zeros(engine.N_OPT, dtype=np.int64)
+        self.opt[engine.OPT_CLAMP] = int(contact.clamp_attractive)
+        self.opt[engine.OPT_FRICTION] = (
+            law.REGULARIZED if contact.friction == "regularized" else law.COULOMB
+        )
+        self.opt[engine.OPT_WALLS] = int(width is not None)
+        self.opt[engine.OPT_INTRUDER] = int(intruder is not None)
+        self.par = np.zeros(engine.N_PAR)
+        self.par[engine.PAR_DT] = self.dt
+        self.par[engine.PAR_G] = self.gravity
+        self.par[engine.PAR_WIDTH] = width if width is not None else 0.0
+        self.par[engine.PAR_SKIN] = numerics.skin
+        self.par[engine.PAR_ISKIN] = numerics.intruder_skin
+        self.par[engine.PAR_R_MAX] = float(state.radius.max())
+        self.par[engine.PAR_IREACH] = intruder.bounding_radius if intruder is not None else 0.0
+        self.par[engine.PAR_MAX_OVERLAP] = numerics.max_overlap
+        self.par[engine.PAR_MAX_SPEED] = numerics.max_speed
+        self._observers: list[_Scheduled] = []
+        self._fresh = True
+
+    # ----------------------------------------------------------------- set-up helpers
+    @staticmethod
+    def _contact_table(c: Contact) -> np.ndarray:
+        cp = np.zeros((3, law.N_CONTACT_PARAMS))
+        rows = {
+            law.GRAIN_GRAIN: (c.kappa, c.sigma, c.mu_grain),
+            law.GRAIN_WALL: (
+                c.kappa_wall if c.kappa_wall is not None else c.kappa,
+                c.sigma_wall if c.sigma_wall is not None else c.sigma,
+                c.mu_wall if c.mu_wall is not None else c.mu_grain,
+            ),
+            law.GRAIN_INTRUDER: (c.kappa, c.sigma, c.mu_intruder),
+        }
+        for row, (kappa, sigma, mu) in rows.items():
+            cp[row, law.KAPPA] = kappa
+            cp[row, law.SIGMA] = sigma
+            cp[row, law.MU] = mu
+            cp[row, law.GAMMA_T] = c.gamma_t
+        return cp
+
+    @staticmethod
+    def _check_inside(state: GrainState, width: float | None) -> None:
+        if width is None:
+            return
+        x = state.dyn[X]
+        y = state.dyn[Y]
+        outside = (x < 0) | (x > width) | (y < 0)
+        if np.any(outside):
+            k = int(np.flatnonzero(outside)[0])
+            raise ValueError(
+                f"grain {int(state.ids[k])} at ({x[k]:.4g}, {y[k]:.4g}) m is outside the box: "
+                f"centres must satisfy 0 <= x <= width={width:g} m and y >= 0"
+            )
+
+    def invalidate(self) -> None:
+        """Call after changing the state from outside: lists and forces are redone."""
+        self._fresh = True
+
+    # ----------------------------------------------------------------- observers and running
+    def attach(self, callback: Observer, every: int) -> None:
+        """Call ``callback(sim)`` every ``every`` steps (first call after ``every`` steps)."""
+        if every < 1:
+            raise ValueError(f"observer interval must be >= 1 step, got {every}")
+        self._observers.append(_Scheduled(callback, int(every), self.step + int(every)))
+
+    def detach_all(self) -> None:
+        self._observers.clear()
+
+    def run(self, steps: int) -> None:
+        """Advance ``steps`` steps, calling observers when due."""
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0, got {steps}")
+        end = self.step + int(steps)
+        while self.step < end:
+            target = end
+            for obs in self._observers:
+                target = min(target, obs.next_step)
+            self._advance(target - self.step)
+            for obs in self._observers:
+                if obs.next_step == self.step:
+                    obs.callback(self)
+                    obs.next_step += obs.every
+
+    def _advance(self, nsteps: int) -> None:
+        numba.set_num_threads(self.threads)
+        init = self._fresh
+        self._fresh = False
+        status, done, self.nbr = engine.advance(
+            self.state.dyn, self.state.prop, self.frc, self.state.ids, self.ref, self.nbr,
+            self.nnb, self.buf, self.prims, self.ist, self.cp, self.opt, self.par, self.acc,
+            self.faces, self.prof, self.stats, self.diag, nsteps, init,
+        )
+        self.step += done
+        self.time += done * self.dt
+        if status != OK:
+            raise SimulationBlowup(self._describe_failure(status))
+
+    def _describe_failure(self, status: int) -> str:
+        step = self.step
+        i = int(self.diag[D_I])
+        j = int(self.diag[D_J])
+        value = self.diag[D_VALUE]
+        other = {-1: "a wall", -2: "the intruder"}.get(j, f"grain {j}")
+        if status == OVERLAP_BLOWUP:
+            what = (
+                f"grain {i} overlaps {other} by {value:.3g} of its radius "
+                f"(limit numerics.max_overlap={self.numerics.max_overlap:g})"
+            )
+        else:
+            what = (
+                f"grain {i} has a non-finite or runaway speed {value:.3g} m/s "
+                f"(limit numerics.max_speed={self.numerics.max_speed:g} m/s)"
+            )
+        return (
+            f"simulation blew up at step {step} (t = {self.time:.6g} s, dt = {self.dt:.3g} s): "
+            f"{what}. Reduce dt (numerics.dt_fraction) or check the input."
+        )
+
+    # ----------------------------------------------------------------- measurements
+    @property
+    def intruder_position(self) -> tuple[float, float]:
+        return float(self.ist[I_X]), float(self.ist[I_Y])
+
+    def set_intruder_velocity(self, vx: float, vy: float) -> None:
+        self.ist[I_VX] = vx
+        self.ist[I_VY] = vy
+
+    def take_intruder_sums(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of the intruder accumulators (totals, faces, angular bins); then zeroed."""
+        out = (self.acc.copy(), self.faces.copy(), self.prof.copy())
+        self.acc[:] = 0.0
+        self.faces[:] = 0.0
+        self.prof[:] = 0.0
+        return out
+
+    def _ensure_lists(self) -> None:
+        if self._fresh:
+            self._advance(0)
+
+    def potential_energy(self) -> float:
+        """Gravity plus Hertz energy in grain and wall contacts (intruder contacts excluded)."""
+        self._ensure_lists()
+        s = self.state
+        kappa_wall = self.cp[law.GRAIN_WALL, law.KAPPA]
+        e_el = elastic_energy(
+            s.dyn, s.prop, self.nbr, self.nnb, self.contact.kappa, kappa_wall,
+            self.width if self.width is not None else 0.0, self.width is not None,
+        )
+        return float(e_el + self.gravity * np.sum(s.mass * s.dyn[Y]))
+
+    def total_energy(self) -> float:
+        return self.state.kinetic_energy() + self.potential_energy()
+
+    def contact_numbers(self) -> np.ndarray:
+        """Grain-grain contacts per grain, in memory order."""
+        self._ensure_lists()
+        return contact_counts(self.state.dyn, self.state.prop, self.nbr, self.nnb)
+
+    def max_overlap_ratio(self) -> float:
+        """Largest grain-grain overlap divided by the smaller radius (brute force on the list)."""
+        self._ensure_lists()
+        s = self.state
+        x, y, r = s.dyn[X], s.dyn[Y], s.prop[RAD]
+        worst = 0.0
+        for i in range(s.n):
+            js = self.nbr[i, : self.nnb[i]]
+            if js.size == 0:
+                continue
+            d = np.hypot(x[i] - x[js], y[i] - y[js])
+            delta = r[i] + r[js] - d
+            worst = max(worst, float(np.max(delta / np.minimum(r[i], r[js]))))
+        return worst
+
+    @property
+    def rebuilds(self) -> int:
+        return int(self.stats[0])
+
+
+def default_threads_env() -> int | None:
+    """Threads requested through ``GRAINDRAG_THREADS`` (used by the CLI), if any."""
+    value = os.environ.get("GRAINDRAG_THREADS")
+    return int(value) if value else None
