@@ -10,7 +10,13 @@ is named here and its default documented:
   run's largest expected relative speed.
 * ``Bed.settle_ke``: the paper's "1e-4 J per disk" would be a speed of ~2 m/s, so it cannot be
   literal; the default criterion is the mean kinetic energy per disk divided by
-  ``m g d`` (mean grain) below ``1e-6``.
+  ``m g d`` (mean grain) below ``1e-5`` (an rms speed of ~0.8 mm/s, under 1% of the slowest
+  drag speed). Pure Coulomb friction has no static part (zero slip, zero force), so a bed
+  never stops creeping entirely: the energy falls fast to ~1e-5 m g d and then only slowly.
+  Pure Coulomb friction also makes resting grains chatter by ~mu F_N dt / m per step, a
+  floor that grows with pressure and dt; so by default (``settle_measure="coarse"``) the
+  energy is that of each grain's mean velocity over the check interval ``settle_check``
+  (5 ms), which the chatter does not reach.
 * ``Contact.wall_*``: the wall law defaults to the grain-grain law against a flat wall of
   infinite mass.
 * ``Contact.clamp_attractive``: an attractive normal force (damping while separating) is
@@ -134,10 +140,26 @@ class Bed(Section):
         0.40, gt=0.0, le=0.6, description="area fraction of the random generation region"
     )
     settle_ke: float = Field(
-        1e-6, gt=0.0, le=1.0, description="at rest when mean KE per disk < settle_ke*m*g*d"
+        1e-5, gt=0.0, le=1.0, description="at rest when mean KE per disk < settle_ke*m*g*d"
     )
+    settle_measure: Literal["coarse", "instantaneous"] = Field(
+        "coarse",
+        description=(
+            "coarse: KE of each grain's mean velocity over settle_check (filters the "
+            "step-to-step chatter of pure Coulomb friction); instantaneous: KE incl. spin"
+        ),
+    )
+    settle_check: Time = Field(0.005, gt=0.0, description="interval between settling checks")
     settle_max_time: Time = Field(20.0, gt=0.0, description="give up settling after this")
     settle_min_time: Time = Field(0.05, ge=0.0, description="settle at least this long")
+    insertion: Literal["carve", "settle_with"] = Field(
+        "carve",
+        description=(
+            "carve: settle without intruder (one bed per seed for every shape and depth), "
+            "remove the grains the outline overlaps, relax; settle_with: the paper's way, "
+            "generate around the intruder's bounding circle and settle with it in place"
+        ),
+    )
     relax_time: Time = Field(0.02, ge=0.0, description="relaxation after the intruder is placed")
     surface_column: Length = Field(
         0.02, gt=0.0, description="column width for the free-surface height"

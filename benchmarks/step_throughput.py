@@ -1,0 +1,92 @@
+"""Drag-phase step throughput on the paper's speed-study bed (a script, not a test).
+
+Settles (or loads from the bed cache) a bed of 31,276 bidisperse disks in the 100 cm box,
+places a circle intruder 3.75 cm deep and times the drag phase at 1.03 m/s on 1 and 2
+threads from the same state. Prints particle-steps per second; ``--json`` prints one line
+with ``particle_steps_per_s_1thread``, ``particle_steps_per_s_2threads``, ``grains``, ``dt``,
+``steps``, ``contacts_per_grain``, ``rebuilds_per_100_steps``.
+
+    python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from graindrag.config import Numerics, RunConfig
+from graindrag.experiment import DragExperiment
+from graindrag.simulation import Simulation, available_threads
+
+
+def time_drag(sim0: Simulation, threads: int, steps: int, warmup: int) -> tuple[float, int]:
+    """Particle-steps/s of ``steps`` drag steps with ``threads`` threads, from sim0's state."""
+    numerics = sim0.numerics.model_copy(update={"threads": threads})
+    sim = Simulation(
+        sim0.state.copy(), dt=sim0.dt, contact=sim0.contact, gravity=sim0.gravity,
+        width=sim0.width, intruder=sim0.intruder, intruder_position=sim0.intruder_position,
+        intruder_velocity=(1.03, 0.0), numerics=Numerics.model_validate(numerics.model_dump()),
+    )
+    sim.run(warmup)  # compiles (first time) and builds the lists
+    r0 = sim.rebuilds
+    t0 = time.perf_counter()
+    sim.run(steps)
+    wall = time.perf_counter() - t0
+    return sim.state.n * steps / wall, sim.rebuilds - r0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grains", type=int, default=31276)
+    ap.add_argument("--width", type=float, default=1.0, help="container width (m)")
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--warmup", type=int, default=300)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    cores = available_threads()
+    cfg = RunConfig.model_validate(
+        {
+            "bed": {"grains": args.grains, "seed": 0},
+            "container": {"width": args.width},
+            "drag": {"speed": 1.03, "depth": 0.0375, "travel": min(0.81, 0.6 * args.width)},
+            "numerics": {"threads": cores},
+        }
+    )
+    t0 = time.perf_counter()
+    sim0, bed, _ = DragExperiment(cfg).prepare()
+    prep = time.perf_counter() - t0
+    rates = {}
+    rebuilds = {}
+    for threads in sorted({1, min(2, cores)}):
+        rates[threads], rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
+    z = sim0.contact_numbers()
+    out = {
+        "particle_steps_per_s_1thread": rates[1],
+        "particle_steps_per_s_2threads": rates.get(2, float("nan")),
+        "grains": int(sim0.state.n),
+        "dt": sim0.dt,
+        "steps": args.steps,
+        "contacts_per_grain": float(np.mean(z)),
+        "rebuilds_per_100_steps": 100.0 * rebuilds[1] / args.steps,
+        "bed_from_cache": bool(bed.from_cache),
+        "prepare_s": prep,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"grains {out['grains']}, dt {out['dt']:.3g} s, {args.steps} drag steps")
+        for threads, rate in rates.items():
+            print(f"  {threads} thread(s): {rate:.3e} particle-steps/s")
+        if 2 in rates:
+            print(f"  speed-up on 2 threads: {rates[2] / rates[1]:.2f}x")
+        print(f"  contacts per grain {out['contacts_per_grain']:.2f}, "
+              f"rebuilds per 100 steps {out['rebuilds_per_100_steps']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,370 @@
+"""Bed preparation: random generation, settling under gravity, the free surface, the cache.
+
+Settled beds are expensive, so they are cached on disk keyed by every parameter that shapes
+them (grains, contact law, container, generation and settling options, time-step options,
+skin, thread count, seed): a sweep over speeds settles each seed once.
+
+Free-surface height (used for the depth D): the box is cut into vertical columns of width
+``bed.surface_column`` (default 2 cm); the column nearest each wall is dropped; in each
+column the top of the highest grain (y + r) is taken; the surface is the median of these.
+
+Intruder insertion (``bed.insertion``):
+
+* ``carve`` (default): the bed is settled without the intruder (one cached bed per seed
+  serves every shape and depth), the intruder is put at ``y = surface - D``, the grains its
+  outline overlaps are removed and the bed relaxes for ``bed.relax_time`` with it in place.
+* ``settle_with`` (the paper's procedure): the bed is generated around the intruder's
+  bounding circle at ``y = surface - D`` (surface of the intruder-free bed of the same seed,
+  raised by the intruder's area over the width) and settled with the intruder in place.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .config import RunConfig
+from .intruder import Outline
+from .kernels.generate import rsa_fill
+from .kernels.layout import VX, VY, W, X, Y
+from .simulation import Simulation, auto_dt, resolve_threads
+from .state import GrainState
+
+BED_FORMAT = 1
+Progress = Callable[[float, float, str], None]  # (done, total, text)
+
+
+class BedError(ValueError):
+    """A bed cannot be made as asked (does not fit, does not settle, depth out of range)."""
+
+
+@dataclass
+class SettledBed:
+    """A bed at rest: its grains (original order), surface height and how it was made."""
+
+    state: GrainState
+    surface_height: float
+    settle_time: float
+    settle_steps: int
+    ke_ratio: float
+    dt: float
+    key: str
+    from_cache: bool = False
+    intruder_y: float | None = None  # set for settle_with beds
+
+
+def cache_dir(path: str | os.PathLike | None = None) -> Path:
+    """Where settled beds are kept: argument, ``$GRAINDRAG_CACHE``, or ~/.cache/graindrag."""
+    if path is not None:
+        return Path(path)
+    env = os.environ.get("GRAINDRAG_CACHE")
+    if env:
+        return Path(env)
+    return Path.home() / ".cache" / "graindrag" / "beds"
+
+
+def species_arrays(cfg: RunConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Radii and masses of the bed's grains: exact species counts, in random order."""
+    n = cfg.bed.grains
+    n_small = int(round(cfg.grains.fraction_small * n))
+    species = np.zeros(n, dtype=np.int64)
+    species[n_small:] = 1
+    rng.shuffle(species)
+    radii = 0.5 * np.asarray(cfg.grains.diameters)[species]
+    masses = np.asarray(cfg.grains.masses)[species]
+    return radii, masses
+
+
+def generation_height(cfg: RunConfig, radii: np.ndarray) -> float:
+    """Height of the generation region holding the grains at ``bed.fill_fraction``."""
+    area = float(np.sum(np.pi * radii**2))
+    return area / (cfg.container.width * cfg.bed.fill_fraction)
+
+
+def random_disks(
+    radii: np.ndarray,
+    region: tuple[float, float, float, float],
+    rng: np.random.Generator,
+    exclusion: tuple[float, float, float] | None = None,
+    max_draws_per_disk: int = 200,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Non-overlapping random centres for disks of ``radii`` inside ``(x0, x1, y0, y1)``.
+
+    ``exclusion`` is a circle ``(x, y, r)`` kept free (the intruder's bounding circle).
+    """
+    x0, x1, y0, y1 = region
+    n = radii.shape[0]
+    r_max = float(radii.max())
+    cell = 2.0 * r_max
+    nx = int((x1 - x0) / cell) + 1
+    ny = int((y1 - y0) / cell) + 1
+    head = np.full(nx * ny, -1, dtype=np.int64)
+    nxt = np.full(n, -1, dtype=np.int64)
+    px = np.empty(n)
+    py = np.empty(n)
+    ex, ey, er = exclusion if exclusion is not None else (0.0, 0.0, 0.0)
+    budget = max_draws_per_disk * n
+    placed = 0
+    drawn = 0
+    while placed < n:
+        if drawn >= budget:
+            raise BedError(
+                f"could place only {placed} of {n} grains without overlap; lower "
+                f"bed.fill_fraction (allowed range 0 < fill_fraction <= 0.6)"
+            )
+        batch = min(max(4 * (n - placed), 1024), budget - drawn)
+        u = rng.random((2, batch))
+        # centres drawn for the largest radius, so every disk lies inside the region
+        cand_x = x0 + r_max + u[0] * (x1 - x0 - 2 * r_max)
+        cand_y = y0 + r_max + u[1] * (y1 - y0 - 2 * r_max)
+        placed, used = rsa_fill(
+            radii, cand_x, cand_y, px, py, placed, x0, y0, cell, nx, ny, head, nxt, ex, ey, er
+        )
+        drawn += used
+    return px, py
+
+
+def free_surface_height(state: GrainState, width: float, column: float) -> float:
+    """Median over columns (wall columns dropped) of the highest grain top, see module doc."""
+    ncol = max(int(width / column), 1)
+    x = state.dyn[X]
+    top = state.dyn[Y] + state.radius
+    col = np.clip((x / width * ncol).astype(np.int64), 0, ncol - 1)
+    highest = np.full(ncol, -np.inf)
+    np.maximum.at(highest, col, top)
+    inner = highest[1:-1] if ncol > 2 else highest
+    inner = inner[np.isfinite(inner)]
+    if inner.size == 0:
+        raise BedError("no grains to define a free surface")
+    return float(np.median(inner))
+
+
+def settle_dt(cfg: RunConfig, height: float) -> float:
+    """Step for settling: explicit dt, or t_c/dt_fraction at the free-fall impact speed."""
+    if cfg.numerics.dt != "auto":
+        return float(cfg.numerics.dt)
+    speed = max(math.sqrt(2.0 * cfg.container.gravity * height), 1.0)
+    return auto_dt(min(cfg.grains.masses), cfg.contact.kappa, speed, cfg.numerics.dt_fraction)
+
+
+def kinetic_ratio(state: GrainState, cfg: RunConfig) -> float:
+    """Mean kinetic energy per disk (with spin) over m g d of the mean grain."""
+    scale = cfg.grains.m_mean * max(cfg.container.gravity, 1e-300) * cfg.grains.d_mean
+    return state.kinetic_energy() / state.n / scale
+
+
+def coarse_kinetic_ratio(
+    state: GrainState, before: np.ndarray, interval: float, cfg: RunConfig
+) -> float:
+    """Like :func:`kinetic_ratio` with each grain's mean velocity over ``interval``.
+
+    ``before`` holds the positions ``interval`` ago in original-id order.
+    """
+    order = np.argsort(state.ids, kind="stable")
+    now = state.dyn[[X, Y]][:, order]
+    v2 = np.sum((now - before) ** 2, axis=0) / interval**2
+    scale = cfg.grains.m_mean * max(cfg.container.gravity, 1e-300) * cfg.grains.d_mean
+    return float(0.5 * np.mean(state.mass[order] * v2) / scale)
+
+
+def settle(
+    sim: Simulation, cfg: RunConfig, progress: Progress | None = None, *, min_time: float | None
+) -> tuple[float, int, float]:
+    """Run until the kinetic criterion holds (``bed.settle_measure``); (time, steps, ratio)."""
+    check_every = max(int(round(cfg.bed.settle_check / sim.dt)), 1)
+    interval = check_every * sim.dt
+    t_min = cfg.bed.settle_min_time if min_time is None else min_time
+    t0, s0 = sim.time, sim.step
+    coarse = cfg.bed.settle_measure == "coarse"
+    ratio = math.inf
+    while True:
+        elapsed = sim.time - t0
+        if elapsed >= t_min and ratio < cfg.bed.settle_ke:
+            return elapsed, sim.step - s0, ratio
+        if elapsed >= cfg.bed.settle_max_time:
+            raise BedError(
+                f"bed not at rest after bed.settle_max_time={cfg.bed.settle_max_time:g} s: "
+                f"kinetic energy per disk is {ratio:.3g} m g d (criterion bed.settle_ke="
+                f"{cfg.bed.settle_ke:g}); raise settle_max_time or settle_ke"
+            )
+        before = sim.state.ordered().dyn[[X, Y]] if coarse else None
+        sim.run(check_every)
+        if coarse:
+            ratio = coarse_kinetic_ratio(sim.state, before, interval, cfg)
+        else:
+            ratio = kinetic_ratio(sim.state, cfg)
+        if progress is not None:
+            progress(sim.time - t0, cfg.bed.settle_max_time, f"settling, KE/mgd={ratio:.2e}")
+
+
+def _key(cfg: RunConfig, extra: dict) -> str:
+    """Hash of every parameter that shapes a settled bed."""
+    fields = {
+        "format": BED_FORMAT,
+        "grains": cfg.grains.model_dump(),
+        "contact": cfg.contact.model_dump(),
+        "container": cfg.container.model_dump(),
+        "bed": cfg.bed.model_dump(exclude={"relax_time", "surface_column", "insertion"}),
+        "dt": cfg.numerics.dt,
+        "dt_fraction": cfg.numerics.dt_fraction,
+        "skin": cfg.numerics.skin,
+        "threads": resolve_threads(cfg.numerics.threads),
+        **extra,
+    }
+    text = json.dumps(fields, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _save(path: Path, bed: SettledBed) -> None:
+    """Atomic write: a killed process never leaves a partial bed under the final name."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    s = bed.state.ordered()
+    meta = {
+        "surface_height": bed.surface_height,
+        "settle_time": bed.settle_time,
+        "settle_steps": bed.settle_steps,
+        "ke_ratio": bed.ke_ratio,
+        "dt": bed.dt,
+        "key": bed.key,
+        "intruder_y": bed.intruder_y,
+        "graindrag_version": __version__,
+        "format": BED_FORMAT,
+    }
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".bed-", suffix=".partial")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(
+                fh, dyn=s.dyn, radius=s.radius, mass=s.mass, meta=np.array(json.dumps(meta))
+            )
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _load(path: Path) -> SettledBed | None:
+    try:
+        with np.load(path) as data:
+            meta = json.loads(str(data["meta"]))
+            dyn = data["dyn"]
+            state = GrainState.from_arrays(
+                dyn[X], dyn[Y], data["radius"], data["mass"], dyn[VX], dyn[VY], dyn[W]
+            )
+    except Exception:
+        return None  # unreadable cache entry: it is rebuilt
+    if meta.get("format") != BED_FORMAT:
+        return None
+    return SettledBed(
+        state=state,
+        surface_height=meta["surface_height"],
+        settle_time=meta["settle_time"],
+        settle_steps=meta["settle_steps"],
+        ke_ratio=meta["ke_ratio"],
+        dt=meta["dt"],
+        key=meta["key"],
+        from_cache=True,
+        intruder_y=meta["intruder_y"],
+    )
+
+
+def _make_bed(
+    cfg: RunConfig,
+    key: str,
+    progress: Progress | None,
+    intruder: tuple[Outline, float, float] | None = None,
+) -> SettledBed:
+    rng = np.random.default_rng(cfg.bed.seed)
+    radii, masses = species_arrays(cfg, rng)
+    height = generation_height(cfg, radii)
+    exclusion = None
+    if intruder is not None:
+        outline, ix, iy = intruder
+        exclusion = (ix, iy, outline.bounding_radius)
+        height += math.pi * outline.bounding_radius**2 / cfg.container.width
+    x, y = random_disks(radii, (0.0, cfg.container.width, 0.0, height), rng, exclusion)
+    state = GrainState.from_arrays(x, y, radii, masses)
+    dt = settle_dt(cfg, height)
+    kwargs = {}
+    if intruder is not None:
+        outline, ix, iy = intruder
+        kwargs = {"intruder": outline, "intruder_position": (ix, iy)}
+    sim = Simulation(
+        state, dt=dt, contact=cfg.contact, gravity=cfg.container.gravity,
+        width=cfg.container.width, numerics=cfg.numerics, **kwargs,
+    )
+    t, steps, ratio = settle(sim, cfg, progress, min_time=None)
+    surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
+    return SettledBed(
+        state=sim.state.ordered(), surface_height=surface, settle_time=t, settle_steps=steps,
+        ke_ratio=ratio, dt=dt, key=key, intruder_y=intruder[2] if intruder else None,
+    )
+
+
+def settled_bed(
+    cfg: RunConfig,
+    *,
+    cache: str | os.PathLike | None = None,
+    use_cache: bool = True,
+    progress: Progress | None = None,
+    intruder: tuple[Outline, float, float] | None = None,
+) -> SettledBed:
+    """The settled bed for ``cfg`` (from the cache when there), without or with an intruder.
+
+    ``intruder`` = (outline, x, y) settles the bed around a fixed intruder (``settle_with``).
+    """
+    extra: dict = {}
+    if intruder is not None:
+        outline, ix, iy = intruder
+        extra = {"intruder_prims": outline.prims.round(12).tolist(), "ix": ix, "iy": round(iy, 9)}
+    key = _key(cfg, extra)
+    path = cache_dir(cache) / f"bed-{key}.npz"
+    if use_cache and path.exists():
+        bed = _load(path)
+        if bed is not None and bed.key == key:
+            return bed
+    bed = _make_bed(cfg, key, progress, intruder)
+    if use_cache:
+        _save(path, bed)
+    return bed
+
+
+def depth_limits(cfg: RunConfig, outline: Outline, surface: float) -> tuple[float, float]:
+    """Allowed depth range (m): the intruder stays at least two grain diameters off the floor."""
+    pts = outline.boundary_points(400)
+    below = -float(pts[:, 1].min())
+    floor_gap = 2.0 * max(cfg.grains.diameters)
+    return 0.0, surface - below - floor_gap
+
+
+def check_depth(cfg: RunConfig, outline: Outline, surface: float) -> float:
+    """The intruder's height ``surface - depth``, or a clear error if the bed is too shallow."""
+    lo, hi = depth_limits(cfg, outline, surface)
+    depth = cfg.drag.depth
+    if not lo < depth <= hi:
+        raise BedError(
+            f"drag.depth={depth:g} m is deeper than the bed allows: the settled surface is at "
+            f"{surface:g} m, so depth must be in ({lo:g}, {hi:g}] m for this intruder "
+            f"(more bed.grains make a deeper bed)"
+        )
+    return surface - depth
+
+
+def carve(state: GrainState, outline: Outline, ix: float, iy: float) -> GrainState:
+    """Remove the grains that overlap the intruder outline placed at (ix, iy)."""
+    _, _, sd, _ = outline.closest_points(
+        np.column_stack([state.dyn[X] - ix, state.dyn[Y] - iy])
+    )
+    keep = np.asarray(sd) >= state.radius
+    return state.subset(keep)

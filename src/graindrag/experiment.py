@@ -1,0 +1,268 @@
+"""One drag run, end to end: bed -> intruder placement -> drag -> measurements -> result file.
+
+The intruder starts at ``x = drag.start_x`` (default 1.5 d_I) and ``y = surface - depth``
+(see :mod:`graindrag.bed` for the surface and the insertion procedure), then moves at the
+constant speed ``drag.speed`` along +x, without rotating, for ``drag.travel`` (default
+270 d_small). Time averages exclude the first ``measure.transient`` of travel and carry a
+standard error from block averaging (``measure.block_count`` blocks).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .analysis.blocking import block_mean_sem
+from .bed import (
+    SettledBed,
+    carve,
+    check_depth,
+    free_surface_height,
+    settled_bed,
+)
+from .config import RunConfig, flatten_for_attrs
+from .intruder import Outline, make_outline
+from .io import FORMAT_VERSION, write_result
+from .measure import FlowField, IntruderRecorder, SnapshotRecorder
+from .physics import froude, hertz_contact_time
+from .simulation import Simulation, auto_dt, check_dt
+
+Progress = Callable[[float, float, str], None]
+
+
+def outline_from_config(cfg: RunConfig) -> Outline:
+    """The intruder outline that ``cfg.intruder`` describes."""
+    it = cfg.intruder
+    if it.shape in ("circle", "half_circle", "inverted_half_circle"):
+        return make_outline(it.shape, diameter=it.diameter)
+    if it.shape == "ellipse":
+        a = it.semi_major if it.semi_major is not None else 0.5 * it.diameter
+        b = it.semi_minor if it.semi_minor is not None else 0.25 * it.diameter
+        return make_outline("ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack)
+    return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
+
+
+def drag_dt(cfg: RunConfig) -> float:
+    """Drag-phase step: explicit, or t_c/dt_fraction at dt_speed (default max(2 V, 1 m/s))."""
+    speed = cfg.numerics.dt_speed or max(2.0 * cfg.drag.speed, 1.0)
+    m_small = min(cfg.grains.masses)
+    if cfg.numerics.dt == "auto":
+        return auto_dt(m_small, cfg.contact.kappa, speed, cfg.numerics.dt_fraction)
+    dt = float(cfg.numerics.dt)
+    check_dt(dt, m_small, cfg.contact.kappa, speed)
+    return dt
+
+
+SUMMARY_SERIES = ("drag", "lift", "lift_top", "lift_bottom", "drag_top", "drag_bottom",
+                  "contacts", "contacts_top", "contacts_bottom")
+
+
+def mean_sem(values: np.ndarray, blocks: int) -> tuple[float, float]:
+    """Block-average mean and standard error; NaN error when too few samples for 2 blocks."""
+    if values.size >= blocks:
+        return block_mean_sem(values, blocks)
+    if values.size >= 4:
+        return block_mean_sem(values, 2)
+    mean = float(np.mean(values)) if values.size else math.nan
+    return mean, math.nan
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the dataset, its one-line summary and where it was written."""
+
+    dataset: xr.Dataset
+    summary: dict[str, Any]
+    path: Path | None = None
+    bed: SettledBed | None = field(default=None, repr=False)
+
+
+class DragExperiment:
+    """A drag run described by a :class:`RunConfig`; ``run()`` executes it."""
+
+    def __init__(
+        self,
+        cfg: RunConfig,
+        *,
+        cache: str | os.PathLike | None = None,
+        use_cache: bool = True,
+        progress: Progress | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.cache = cache
+        self.use_cache = use_cache
+        self.progress = progress
+        self.outline = outline_from_config(cfg)
+        self.dt = drag_dt(cfg)
+
+    # ------------------------------------------------------------------ phases
+    def prepare(self) -> tuple[Simulation, SettledBed, float]:
+        """Settled bed with the intruder in place and relaxed; returns (sim, bed, surface)."""
+        cfg = self.cfg
+        x0 = cfg.resolved_start_x()
+        base = settled_bed(cfg, cache=self.cache, use_cache=self.use_cache, progress=self.progress)
+        if cfg.bed.insertion == "carve":
+            iy = check_depth(cfg, self.outline, base.surface_height)
+            state = carve(base.state, self.outline, x0, iy)
+            bed = base
+        else:
+            lift = self.outline.area / cfg.container.width
+            iy = check_depth(cfg, self.outline, base.surface_height + lift)
+            bed = settled_bed(
+                cfg, cache=self.cache, use_cache=self.use_cache, progress=self.progress,
+                intruder=(self.outline, x0, iy),
+            )
+            state = bed.state.copy()
+        sim = Simulation(
+            state, dt=self.dt, contact=cfg.contact, gravity=cfg.container.gravity,
+            width=cfg.container.width, intruder=self.outline, intruder_position=(x0, iy),
+            numerics=cfg.numerics, profile_bins=cfg.measure.profile_bins,
+        )
+        if cfg.bed.insertion == "carve" and cfg.bed.relax_time > 0:
+            sim.run(int(math.ceil(cfg.bed.relax_time / self.dt)))
+        surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
+        return sim, bed, surface
+
+    def run(self, out: str | os.PathLike | None = None) -> RunResult:
+        """Prepare, drag, measure; write the result file if ``out`` is given."""
+        cfg = self.cfg
+        wall0 = time.perf_counter()
+        sim, bed, surface = self.prepare()
+        speed = cfg.drag.speed
+        x_start, iy = sim.intruder_position
+        travel = cfg.resolved_travel()
+        steps = int(math.ceil(travel / (speed * self.dt)))
+        every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
+        t0 = sim.time
+        transient_time = cfg.resolved_transient() / speed
+        sim.take_intruder_sums()  # discard what the relaxation accumulated
+        forces = IntruderRecorder(self.outline.face_names, cfg.measure.profile_bins, t0, x_start)
+        flow = FlowField(cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time)
+        n_snap = cfg.measure.snapshots
+        samples = steps // every
+        snap_steps = sorted(
+            {sim.step + every * max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)}
+        )
+        snaps = SnapshotRecorder(snap_steps, t0)
+        sim.set_intruder_velocity(speed, 0.0)
+        sim.attach(forces, every)
+        sim.attach(flow, every)
+        sim.attach(snaps, every)
+        if self.progress is not None:
+            report = max(steps // 200, every)
+            progress = self.progress
+            first = sim.step
+            sim.attach(lambda s: progress(s.step - first, steps, "dragging"), report)
+        wall_drag = time.perf_counter()
+        sim.run(steps)
+        wall_drag = time.perf_counter() - wall_drag
+        sim.detach_all()
+        ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="drop")
+        ds.attrs["field_samples"] = flow.samples
+        in_avg = (ds["displacement"].values >= cfg.resolved_transient()).astype(np.int8)
+        ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
+        pts = self.outline.boundary_points(200)
+        ds["intruder_outline_x"] = ("outline_point", pts[:, 0], {"units": "m"})
+        ds["intruder_outline_y"] = ("outline_point", pts[:, 1], {"units": "m"})
+        wall = time.perf_counter() - wall0
+        summary = self._summary(ds, sim, steps, surface, iy, bed, wall, wall_drag)
+        ds.attrs.update(self._attrs(summary))
+        path = None
+        if out is not None:
+            path = write_result(ds, Path(out))
+            summary["output"] = str(path)
+            ds.attrs["output"] = str(path)
+        return RunResult(dataset=ds, summary=summary, path=path, bed=bed)
+
+    # ------------------------------------------------------------------ reporting
+    def _summary(self, ds, sim, steps, surface, iy, bed, wall, wall_drag) -> dict[str, Any]:
+        cfg = self.cfg
+        mask = ds["in_average"].values == 1
+        out: dict[str, Any] = {}
+        for name in SUMMARY_SERIES:
+            mean, sem = mean_sem(ds[name].values[mask], cfg.measure.block_count)
+            out[f"{name}_mean"] = float(mean)
+            out[f"{name}_sem"] = float(sem)
+        m_small = min(cfg.grains.masses)
+        out.update(
+            shape=cfg.intruder.shape,
+            speed=cfg.drag.speed,
+            depth=cfg.drag.depth,
+            depth_measured=float(surface - iy),
+            surface_height=float(surface),
+            intruder_y=float(iy),
+            froude=froude(cfg.drag.speed, cfg.container.gravity, cfg.intruder.diameter),
+            seed=cfg.bed.seed,
+            grains=int(sim.state.n),
+            steps=int(steps),
+            dt=float(self.dt),
+            t_c=hertz_contact_time(0.5 * m_small, cfg.contact.kappa, max(2 * cfg.drag.speed, 1)),
+            samples=int(ds.sizes["time"]),
+            samples_averaged=int(mask.sum()),
+            threads=int(sim.threads),
+            bed_from_cache=bool(bed.from_cache),
+            wall_s=float(wall),
+            drag_wall_s=float(wall_drag),
+            particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
+            output=None,
+        )
+        return out
+
+    def _attrs(self, summary: dict[str, Any]) -> dict[str, Any]:
+        attrs: dict[str, Any] = {
+            "title": "graindrag drag run",
+            "Conventions": "CF-1.10",
+            "graindrag_version": __version__,
+            "format_version": FORMAT_VERSION,
+            "source": "graindrag 2D soft-sphere DEM (Potiguar & Ding, PRE 88, 012204 (2013))",
+        }
+        for key, value in summary.items():
+            if value is None:
+                continue
+            attrs[key] = int(value) if isinstance(value, bool) else value
+        attrs.update({f"config.{k}": v for k, v in flatten_for_attrs(self.cfg).items()})
+        return attrs
+
+
+def config_from_overrides(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
+    """A RunConfig from flat names (``speed``, ``depth``, ``shape``, ``grains``, ``width``,
+    ``travel``, ``seed``, ``threads``, ...) or dotted ``section.name`` keys."""
+    data = base.model_dump() if base is not None else {}
+    aliases = {
+        "speed": "drag.speed", "depth": "drag.depth", "travel": "drag.travel",
+        "start_x": "drag.start_x", "shape": "intruder.shape", "diameter": "intruder.diameter",
+        "grains": "bed.grains", "seed": "bed.seed", "width": "container.width",
+        "threads": "numerics.threads", "dt": "numerics.dt",
+    }
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        dotted = aliases.get(key, key)
+        if "." not in dotted:
+            raise ValueError(f"unknown run parameter {key!r}; use one of {sorted(aliases)} "
+                             "or section.name")
+        section, name = dotted.split(".", 1)
+        data.setdefault(section, {})[name] = value
+    return RunConfig.model_validate(data)
+
+
+def run(
+    cfg: RunConfig | None = None,
+    *,
+    out: str | os.PathLike | None = None,
+    cache: str | os.PathLike | None = None,
+    progress: Progress | None = None,
+    **overrides: Any,
+) -> RunResult:
+    """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``."""
+    cfg = config_from_overrides(cfg, **overrides) if overrides or cfg is None else cfg
+    return DragExperiment(cfg, cache=cache, progress=progress).run(out)

@@ -1,0 +1,17 @@
+"""Observers of a drag run: intruder forces and profiles, flow fields, snapshots.
+
+Each observer is attached to a :class:`graindrag.simulation.Simulation` with an interval in
+steps and turns what it saw into xarray variables (SI units, ``units`` attributes).
+
+Sign conventions (written once, here): the force on the intruder is the force exerted *by the
+grains on the intruder*. Drag is its component opposite to the intruder's velocity (positive
+when it resists; the intruder moves along +x, so drag = -F_x). Lift is its vertical component
+(positive upwards). Angles phi on the intruder are measured about its reference point, 0 at
+the leading point (+x), counter-clockwise, bins over [-pi, pi).
+"""
+
+from .fields import FlowField
+from .intruder import IntruderRecorder
+from .snapshots import SnapshotRecorder
+
+__all__ = ["FlowField", "IntruderRecorder", "SnapshotRecorder"]

@@ -1,0 +1,98 @@
+"""Drag, lift, contact numbers, per-face and angular profiles on the intruder, per sample."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from ..kernels.layout import (
+    A_FX,
+    A_FX_BOT,
+    A_FX_TOP,
+    A_FY,
+    A_FY_BOT,
+    A_FY_TOP,
+    A_N,
+    A_N_BOT,
+    A_N_TOP,
+    A_STEPS,
+    P_FX,
+    P_FY,
+    P_N,
+)
+from ..simulation import Simulation
+
+
+class IntruderRecorder:
+    """Interval means of the intruder accumulators (every step counts, none is skipped).
+
+    Each call takes the sums the engine accumulated since the last call and divides them by
+    the number of steps, so a sample is the mean over its interval, not a snapshot.
+    """
+
+    def __init__(self, face_names: tuple[str, ...], bins: int, t0: float, x0: float) -> None:
+        self.face_names = face_names
+        self.bins = bins
+        self.t0 = t0
+        self.x0 = x0
+        self.time: list[float] = []
+        self.disp: list[float] = []
+        self.totals: list[np.ndarray] = []
+        self.faces: list[np.ndarray] = []
+        self.prof: list[np.ndarray] = []
+
+    def __call__(self, sim: Simulation) -> None:
+        acc, faces, prof = sim.take_intruder_sums()
+        steps = acc[A_STEPS]
+        if steps <= 0:
+            return
+        self.time.append(sim.time - self.t0)
+        self.disp.append(sim.intruder_position[0] - self.x0)
+        self.totals.append(acc / steps)
+        self.faces.append(faces / steps)
+        self.prof.append(prof / steps)
+
+    @property
+    def samples(self) -> int:
+        return len(self.time)
+
+    def dataset(self) -> xr.Dataset:
+        """Time series, face and angular profile variables (drag = -F_x, lift = F_y)."""
+        tot = np.array(self.totals).reshape(-1, A_STEPS + 1)
+        faces = np.array(self.faces).reshape(-1, len(self.face_names), 3)
+        prof = np.array(self.prof).reshape(-1, self.bins, 3)
+        edges = np.linspace(-np.pi, np.pi, self.bins + 1)
+        phi = 0.5 * (edges[1:] + edges[:-1])
+        force = {"units": "N"}
+        count = {"units": "1"}
+
+        def series(values: np.ndarray, attrs: dict, long_name: str) -> tuple:
+            return ("time", values, {**attrs, "long_name": long_name})
+
+        ds = xr.Dataset(
+            {
+                "displacement": series(np.array(self.disp), {"units": "m"}, "intruder travel"),
+                "drag": series(-tot[:, A_FX], force, "drag (force opposite to V)"),
+                "lift": series(tot[:, A_FY], force, "lift (vertical force, up > 0)"),
+                "drag_top": series(-tot[:, A_FX_TOP], force, "drag on the top half"),
+                "drag_bottom": series(-tot[:, A_FX_BOT], force, "drag on the bottom half"),
+                "lift_top": series(tot[:, A_FY_TOP], force, "lift on the top half"),
+                "lift_bottom": series(tot[:, A_FY_BOT], force, "lift on the bottom half"),
+                "contacts": series(tot[:, A_N], count, "grain contacts"),
+                "contacts_top": series(tot[:, A_N_TOP], count, "contacts on the top half"),
+                "contacts_bottom": series(tot[:, A_N_BOT], count, "contacts, bottom half"),
+                "face_drag": (("time", "face"), -faces[:, :, P_FX], force),
+                "face_lift": (("time", "face"), faces[:, :, P_FY], force),
+                "face_contacts": (("time", "face"), faces[:, :, P_N], count),
+                "profile_drag": (("time", "phi"), -prof[:, :, P_FX], force),
+                "profile_lift": (("time", "phi"), prof[:, :, P_FY], force),
+                "profile_contacts": (("time", "phi"), prof[:, :, P_N], count),
+            },
+            coords={
+                "time": ("time", np.array(self.time), {"units": "s"}),
+                "face": ("face", list(self.face_names)),
+                "phi": ("phi", phi, {"units": "rad", "long_name": "angle from leading point"}),
+            },
+        )
+        ds["phi"].attrs["edges"] = edges
+        return ds

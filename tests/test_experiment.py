@@ -1,0 +1,138 @@
+"""The drag experiment end to end on small beds: invariants, trends, files, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from graindrag.bed import BedError
+from graindrag.config import RunConfig
+from graindrag.experiment import DragExperiment, run
+from graindrag.io import is_complete, read_result
+
+# A 16 cm wide box with 1,600 grains settles to ~9.7 cm: room for depths of 2-5.5 cm.
+SMALL = {"grains": 1600, "width": 0.16, "travel": 0.10, "seed": 3, "threads": 1}
+
+
+@pytest.fixture(scope="session")
+def bed_cache(tmp_path_factory: pytest.TempPathFactory):
+    """One settled-bed cache for the whole session: each seed settles once."""
+    return tmp_path_factory.mktemp("beds")
+
+
+@pytest.fixture(scope="module")
+def circle_run(bed_cache, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "circle.nc"
+    return run(**SMALL, speed=0.3, depth=0.02, cache=bed_cache, out=out)
+
+
+@pytest.fixture(scope="module")
+def half_run(bed_cache):
+    return run(**SMALL, speed=1.0, depth=0.03, shape="half_circle", cache=bed_cache)
+
+
+def test_profiles_sum_to_totals(circle_run) -> None:
+    ds = circle_run.dataset
+    # Every contact falls in exactly one bin: sums equal totals to rounding (1e-9 relative).
+    for name in ("drag", "lift", "contacts"):
+        total = ds[name].values
+        binned = ds[f"profile_{name}"].sum("phi").values
+        np.testing.assert_allclose(binned, total, rtol=1e-9, atol=1e-12)
+        faces = ds[f"face_{name}"].sum("face").values
+        np.testing.assert_allclose(faces, total, rtol=1e-9, atol=1e-12)
+        split = ds[f"{name}_top"].values + ds[f"{name}_bottom"].values
+        np.testing.assert_allclose(split, total, rtol=1e-9, atol=1e-12)
+
+
+def test_half_circle_flat_face_is_the_bottom(half_run) -> None:
+    ds = half_run.dataset
+    assert list(ds["face"].values) == ["curved", "flat"]
+    # The flat side of a half circle lies on the split line, facing down: all of it is bottom.
+    flat = ds["face_lift"].sel(face="flat").values
+    curved = ds["face_lift"].sel(face="curved").values
+    np.testing.assert_allclose(flat + curved, ds["lift"].values, rtol=1e-9, atol=1e-12)
+    # grains under the flat face push it up: its mean lift is positive
+    assert flat[ds["in_average"].values == 1].mean() > 0
+    # every flat-face contact is a bottom contact; the bottom also gets the contacts at the two
+    # corners from grains below the split line (corner ties are assigned to the curved face)
+    flat_contacts = ds["face_contacts"].sel(face="flat").values
+    assert np.all(ds["contacts_bottom"].values >= flat_contacts - 1e-12)
+    assert np.all(ds["contacts_top"].values <= ds["face_contacts"].sel(face="curved").values + 1e-12)
+
+
+def test_summary_and_file(circle_run) -> None:
+    s = circle_run.summary
+    for key in ("drag_mean", "drag_sem", "lift_mean", "lift_sem", "lift_top_mean",
+                "lift_bottom_mean", "contacts_mean", "steps", "dt", "wall_s", "output"):
+        assert key in s
+    assert s["drag_mean"] > 0 and s["drag_sem"] > 0
+    # the run used the whole travel: steps * V * dt covers it to one step
+    assert s["steps"] * 0.3 * s["dt"] == pytest.approx(SMALL["travel"], abs=0.3 * s["dt"])
+    # measured depth within one large grain diameter of the requested one (surface roughness)
+    assert abs(s["depth_measured"] - 0.02) < 0.0034
+    assert is_complete(s["output"])
+    ds = read_result(s["output"])
+    assert ds.attrs["drag_mean"] == pytest.approx(s["drag_mean"], rel=1e-12)
+    assert ds["drag"].attrs["units"] == "N"
+    assert ds.sizes["snapshot"] == 4
+    assert ds.attrs["config.drag.speed"] == pytest.approx(0.3)
+
+
+def test_drag_grows_with_depth(bed_cache, circle_run) -> None:
+    deep = run(**SMALL, speed=0.3, depth=0.055, cache=bed_cache).summary
+    shallow = circle_run.summary
+    gap = deep["drag_mean"] - shallow["drag_mean"]
+    # hydrostatic pressure grows with depth (at 0.3 m/s it dominates the drag): the rise must
+    # beat 3 combined standard errors (measured here: 0.134 +- 0.011 N -> 0.202 +- 0.015 N)
+    assert gap > 3 * math.hypot(deep["drag_sem"], shallow["drag_sem"])
+
+
+def test_drag_grows_with_speed(bed_cache, circle_run) -> None:
+    fast = run(**SMALL, speed=2.5, depth=0.02, cache=bed_cache).summary
+    slow = circle_run.summary
+    gap = fast["drag_mean"] - slow["drag_mean"]
+    # inertial drag ~ V^2: at 2.5x the speed the rise must beat 3 combined errors
+    assert gap > 3 * math.hypot(fast["drag_sem"], slow["drag_sem"])
+
+
+def test_static_intruder_feels_little_horizontal_force(bed_cache) -> None:
+    cfg = RunConfig.model_validate(
+        {"bed": {"grains": 1600, "seed": 3}, "container": {"width": 0.16},
+         "drag": {"speed": 0.103, "depth": 0.02, "travel": 0.05},
+         "numerics": {"threads": 1}}
+    )
+    slow = DragExperiment(cfg, cache=bed_cache).run().summary
+    sim, _, _ = DragExperiment(cfg, cache=bed_cache).prepare()
+    sim.take_intruder_sums()
+    steps = int(0.1 / sim.dt)
+    sim.run(steps)
+    acc, _, _ = sim.take_intruder_sums()
+    fx, fy = acc[0] / steps, acc[1] / steps
+    # at rest the horizontal forces balance: well under the slowest drag (factor 5 margin)
+    assert abs(fx) < 0.2 * slow["drag_mean"]
+    # the bed above pushes down and the bed below holds it up: a finite vertical force
+    assert np.isfinite(fy)
+
+
+def test_deeper_than_bed_is_refused(bed_cache) -> None:
+    with pytest.raises(BedError, match="drag.depth"):
+        run(**SMALL, speed=1.0, depth=0.5, cache=bed_cache)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"start_x": 0.005}, "left wall"),
+        ({"travel": 0.5}, "right wall"),
+        ({"shape": "square"}, "shape"),
+        ({"speed": "3 cm"}, "speed"),
+        ({"speed": -1.0}, "speed"),
+    ],
+)
+def test_bad_run_input(overrides, match, bed_cache) -> None:
+    args = {**SMALL, "speed": 1.0, "depth": 0.03, **overrides}
+    with pytest.raises((ValidationError, ValueError), match=match):
+        run(**args, cache=bed_cache)
