@@ -12,10 +12,33 @@ from typer.testing import CliRunner
 
 from graindrag.cli import app
 
-TINY = ["--grains", "400", "--width", "8 cm", "--travel", "2 cm", "--depth", "1.5 cm",
-        "--speed", "1 m/s", "--threads", "1"]
-KEYS = ("drag_mean", "drag_sem", "lift_mean", "lift_sem", "lift_top_mean", "lift_bottom_mean",
-        "contacts_mean", "steps", "dt", "wall_s", "output")
+TINY = [
+    "--grains",
+    "400",
+    "--width",
+    "8 cm",
+    "--travel",
+    "2 cm",
+    "--depth",
+    "1.5 cm",
+    "--speed",
+    "1 m/s",
+    "--threads",
+    "1",
+]
+KEYS = (
+    "drag_mean",
+    "drag_sem",
+    "lift_mean",
+    "lift_sem",
+    "lift_top_mean",
+    "lift_bottom_mean",
+    "contacts_mean",
+    "steps",
+    "dt",
+    "wall_s",
+    "output",
+)
 
 
 def test_run_json_end_to_end(tmp_path) -> None:
@@ -23,7 +46,10 @@ def test_run_json_end_to_end(tmp_path) -> None:
     env = {**os.environ, "GRAINDRAG_CACHE": str(tmp_path / "cache")}
     proc = subprocess.run(
         [sys.executable, "-m", "graindrag", "run", *TINY, "--out", str(out), "--json"],
-        capture_output=True, text=True, env=env, timeout=600,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]

@@ -27,8 +27,14 @@ def test_defaults_are_the_papers() -> None:
 
 @pytest.mark.parametrize(
     ("text", "unit", "expected"),
-    [("10.3 cm/s", "m/s", 0.103), ("3.75 cm", "m", 0.0375), ("34.9 mg", "kg", 34.9e-6),
-     ("981 cm/s^2", "m/s^2", 9.81), ("2.5", "m", 2.5), ("90 degree", "radian", math.pi / 2)],
+    [
+        ("10.3 cm/s", "m/s", 0.103),
+        ("3.75 cm", "m", 0.0375),
+        ("34.9 mg", "kg", 34.9e-6),
+        ("981 cm/s^2", "m/s^2", 9.81),
+        ("2.5", "m", 2.5),
+        ("90 degree", "radian", math.pi / 2),
+    ],
 )
 def test_units_convert_to_si(text: str, unit: str, expected: float) -> None:
     assert to_si(text, unit) == pytest.approx(expected, rel=1e-12)

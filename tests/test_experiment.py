@@ -60,13 +60,26 @@ def test_half_circle_flat_face_is_the_bottom(half_run) -> None:
     # corners from grains below the split line (corner ties are assigned to the curved face)
     flat_contacts = ds["face_contacts"].sel(face="flat").values
     assert np.all(ds["contacts_bottom"].values >= flat_contacts - 1e-12)
-    assert np.all(ds["contacts_top"].values <= ds["face_contacts"].sel(face="curved").values + 1e-12)
+    assert np.all(
+        ds["contacts_top"].values <= ds["face_contacts"].sel(face="curved").values + 1e-12
+    )
 
 
 def test_summary_and_file(circle_run) -> None:
     s = circle_run.summary
-    for key in ("drag_mean", "drag_sem", "lift_mean", "lift_sem", "lift_top_mean",
-                "lift_bottom_mean", "contacts_mean", "steps", "dt", "wall_s", "output"):
+    for key in (
+        "drag_mean",
+        "drag_sem",
+        "lift_mean",
+        "lift_sem",
+        "lift_top_mean",
+        "lift_bottom_mean",
+        "contacts_mean",
+        "steps",
+        "dt",
+        "wall_s",
+        "output",
+    ):
         assert key in s
     assert s["drag_mean"] > 0 and s["drag_sem"] > 0
     # the run used the whole travel: steps * V * dt covers it to one step
@@ -100,9 +113,12 @@ def test_drag_grows_with_speed(bed_cache, circle_run) -> None:
 
 def test_static_intruder_feels_little_horizontal_force(bed_cache) -> None:
     cfg = RunConfig.model_validate(
-        {"bed": {"grains": 1600, "seed": 3}, "container": {"width": 0.16},
-         "drag": {"speed": 0.103, "depth": 0.02, "travel": 0.05},
-         "numerics": {"threads": 1}}
+        {
+            "bed": {"grains": 1600, "seed": 3},
+            "container": {"width": 0.16},
+            "drag": {"speed": 0.103, "depth": 0.02, "travel": 0.05},
+            "numerics": {"threads": 1},
+        }
     )
     slow = DragExperiment(cfg, cache=bed_cache).run().summary
     sim, _, _ = DragExperiment(cfg, cache=bed_cache).prepare()

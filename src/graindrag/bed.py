@@ -242,9 +242,7 @@ def _save(path: Path, bed: SettledBed) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".bed-", suffix=".partial")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(
-                fh, dyn=s.dyn, radius=s.radius, mass=s.mass, meta=np.array(json.dumps(meta))
-            )
+            np.savez(fh, dyn=s.dyn, radius=s.radius, mass=s.mass, meta=np.array(json.dumps(meta)))
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -301,14 +299,25 @@ def _make_bed(
         outline, ix, iy = intruder
         kwargs = {"intruder": outline, "intruder_position": (ix, iy)}
     sim = Simulation(
-        state, dt=dt, contact=cfg.contact, gravity=cfg.container.gravity,
-        width=cfg.container.width, numerics=cfg.numerics, **kwargs,
+        state,
+        dt=dt,
+        contact=cfg.contact,
+        gravity=cfg.container.gravity,
+        width=cfg.container.width,
+        numerics=cfg.numerics,
+        **kwargs,
     )
     t, steps, ratio = settle(sim, cfg, progress, min_time=None)
     surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
     return SettledBed(
-        state=sim.state.ordered(), surface_height=surface, settle_time=t, settle_steps=steps,
-        ke_ratio=ratio, dt=dt, key=key, intruder_y=intruder[2] if intruder else None,
+        state=sim.state.ordered(),
+        surface_height=surface,
+        settle_time=t,
+        settle_steps=steps,
+        ke_ratio=ratio,
+        dt=dt,
+        key=key,
+        intruder_y=intruder[2] if intruder else None,
     )
 
 
@@ -363,8 +372,6 @@ def check_depth(cfg: RunConfig, outline: Outline, surface: float) -> float:
 
 def carve(state: GrainState, outline: Outline, ix: float, iy: float) -> GrainState:
     """Remove the grains that overlap the intruder outline placed at (ix, iy)."""
-    _, _, sd, _ = outline.closest_points(
-        np.column_stack([state.dyn[X] - ix, state.dyn[Y] - iy])
-    )
+    _, _, sd, _ = outline.closest_points(np.column_stack([state.dyn[X] - ix, state.dyn[Y] - iy]))
     keep = np.asarray(sd) >= state.radius
     return state.subset(keep)

@@ -34,10 +34,17 @@ err = Console(stderr=True)
 
 RUN_FLAGS = ("shape", "speed", "depth", "grains", "width", "travel", "seed", "threads", "dt")
 ALIASES = {
-    "shape": "intruder.shape", "diameter": "intruder.diameter", "speed": "drag.speed",
-    "depth": "drag.depth", "travel": "drag.travel", "start_x": "drag.start_x",
-    "grains": "bed.grains", "seed": "bed.seed", "width": "container.width",
-    "threads": "numerics.threads", "dt": "numerics.dt",
+    "shape": "intruder.shape",
+    "diameter": "intruder.diameter",
+    "speed": "drag.speed",
+    "depth": "drag.depth",
+    "travel": "drag.travel",
+    "start_x": "drag.start_x",
+    "grains": "bed.grains",
+    "seed": "bed.seed",
+    "width": "container.width",
+    "threads": "numerics.threads",
+    "dt": "numerics.dt",
 }
 
 
@@ -67,12 +74,12 @@ def nested_from_flat(flat: dict[str, Any], origin: str) -> dict[str, dict[str, A
             )
         section, name = dotted.split(".", 1)
         if section not in sections:
-            raise InputError(f"unknown section {section!r} in {origin}{_suggest(section, sections)}")
+            raise InputError(
+                f"unknown section {section!r} in {origin}{_suggest(section, sections)}"
+            )
         fields = _section_fields(section)
         if name not in fields:
-            raise InputError(
-                f"unknown key {section}.{name} in {origin}{_suggest(name, fields)}"
-            )
+            raise InputError(f"unknown key {section}.{name} in {origin}{_suggest(name, fields)}")
         out.setdefault(section, {})[name] = value
     return out
 
@@ -133,9 +140,15 @@ def _progress_callback(progress: Progress):
 
 def _make_progress(enabled: bool) -> Progress:
     return Progress(
-        TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=err,
-        disable=not enabled, transient=False,
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=err,
+        disable=not enabled,
+        transient=False,
     )
 
 
@@ -158,11 +171,22 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(2)
 
 
-def execute(cfg: RunConfig, out: Path | None, *, as_json: bool, cache: Path | None,
-            use_cache: bool, quiet: bool):
+def execute(
+    cfg: RunConfig,
+    out: Path | None,
+    *,
+    as_json: bool,
+    cache: Path | None,
+    use_cache: bool,
+    quiet: bool,
+    resume: bool = False,
+    checkpoint_every: int | None = None,
+    checkpoint_wall: float | None = 600.0,
+):
     """Run one experiment with a progress bar; returns the RunResult."""
     from .bed import BedError
-    from .experiment import DragExperiment
+    from .checkpoint import CheckpointError
+    from .experiment import DragExperiment, RunInterrupted
     from .simulation import SimulationBlowup
 
     show = not quiet and sys.stderr.isatty()
@@ -171,8 +195,14 @@ def execute(cfg: RunConfig, out: Path | None, *, as_json: bool, cache: Path | No
             exp = DragExperiment(
                 cfg, cache=cache, use_cache=use_cache, progress=_progress_callback(progress)
             )
-            result = exp.run(out)
-    except (BedError, SimulationBlowup, ValueError) as exc:
+            result = exp.run(
+                out, resume=resume, checkpoint_every=checkpoint_every,
+                checkpoint_wall=checkpoint_wall,
+            )
+    except RunInterrupted as exc:
+        err.print(f"[yellow]stopped:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+        raise typer.Exit(128 + exc.signum) from None
+    except (BedError, SimulationBlowup, CheckpointError, ValueError) as exc:
         _fail(exc)
     _print_summary(result.summary, as_json)
     return result
@@ -183,13 +213,16 @@ Opt = typer.Option
 
 @app.command()
 def run(
-    shape: Annotated[str | None, Opt(help="circle, half_circle, inverted_half_circle, "
-                                     "ellipse, polygon")] = None,
+    shape: Annotated[
+        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon")
+    ] = None,
     speed: Annotated[str | None, Opt(help='drag speed, e.g. "103 cm/s" (SI if no unit)')] = None,
-    depth: Annotated[str | None, Opt(help='depth below the settled surface, e.g. "3.75 cm"')] = None,
+    depth: Annotated[
+        str | None, Opt(help='depth below the settled surface, e.g. "3.75 cm"')
+    ] = None,
     grains: Annotated[int | None, Opt(help="number of grains in the bed")] = None,
     width: Annotated[str | None, Opt(help='container width, e.g. "100 cm"')] = None,
-    travel: Annotated[str | None, Opt(help='distance dragged (default 270 d_small)')] = None,
+    travel: Annotated[str | None, Opt(help="distance dragged (default 270 d_small)")] = None,
     seed: Annotated[int | None, Opt(help="bed seed (independent runs)")] = None,
     threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
     dt: Annotated[str | None, Opt(help='time step, "auto" (t_c/50) or a time')] = None,
@@ -200,12 +233,28 @@ def run(
     cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
     no_cache: Annotated[bool, Opt("--no-cache", help="do not read or write the bed cache")] = False,
     quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    resume: Annotated[bool, Opt("--resume", help="continue from OUT.ckpt if present")] = False,
+    checkpoint_every: Annotated[
+        int | None, Opt(help="write a checkpoint every this many steps")
+    ] = None,
+    checkpoint_wall: Annotated[
+        float, Opt(help="write a checkpoint every this many seconds of wall time (0: never)")
+    ] = 600.0,
 ) -> None:
     """Run one drag experiment and write its result file."""
     try:
         flat: dict[str, Any] = load_toml(config) if config else {}
-        given = {"shape": shape, "speed": speed, "depth": depth, "grains": grains,
-                 "width": width, "travel": travel, "seed": seed, "threads": threads, "dt": dt}
+        given = {
+            "shape": shape,
+            "speed": speed,
+            "depth": depth,
+            "grains": grains,
+            "width": width,
+            "travel": travel,
+            "seed": seed,
+            "threads": threads,
+            "dt": dt,
+        }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))
         cfg = build_config(flat, str(config) if config else "the command line")
@@ -213,7 +262,15 @@ def run(
             out = default_output(cfg)
     except InputError as exc:
         _fail(exc)
-    execute(cfg, out, as_json=json_, cache=cache_dir, use_cache=not no_cache, quiet=quiet)
+    if checkpoint_every is not None and checkpoint_every < 1:
+        _fail(InputError(f"--checkpoint-every must be >= 1 step, got {checkpoint_every}"))
+    if checkpoint_wall < 0:
+        _fail(InputError(f"--checkpoint-wall must be >= 0 s, got {checkpoint_wall}"))
+    execute(
+        cfg, out, as_json=json_, cache=cache_dir, use_cache=not no_cache, quiet=quiet,
+        resume=resume, checkpoint_every=checkpoint_every,
+        checkpoint_wall=checkpoint_wall if checkpoint_wall > 0 else None,
+    )
 
 
 def default_output(cfg: RunConfig) -> Path:
@@ -252,12 +309,23 @@ def demo(
     except InputError as exc:
         _fail(exc)
     out.mkdir(parents=True, exist_ok=True)
-    result = execute(cfg, out / "demo.nc", as_json=json_, cache=None, use_cache=True,
-                     quiet=quiet)
+    result = execute(cfg, out / "demo.nc", as_json=json_, cache=None, use_cache=True, quiet=quiet)
     fig = demo_figure(result.dataset)
     paths = save(fig, out / "demo")
     if not json_:
         err.print(f"figures: {', '.join(str(p) for p in paths)}")
+
+
+def _register_study_commands() -> None:
+    """``sweep``, ``report`` and ``figures`` live in :mod:`graindrag.study.cli`."""
+    try:
+        from .study.cli import register
+    except ImportError:  # the study package is optional at import time
+        return
+    register(app)
+
+
+_register_study_commands()
 
 
 def main() -> None:  # pragma: no cover - console entry

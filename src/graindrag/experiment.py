@@ -9,11 +9,14 @@ standard error from block averaging (``measure.block_count`` blocks).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,12 +32,14 @@ from .bed import (
     free_surface_height,
     settled_bed,
 )
+from .checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from .config import RunConfig, flatten_for_attrs
 from .intruder import Outline, make_outline
-from .io import FORMAT_VERSION, write_result
+from .io import FORMAT_VERSION, is_complete, read_result, write_result
 from .measure import FlowField, IntruderRecorder, SnapshotRecorder
 from .physics import froude, hertz_contact_time
 from .simulation import Simulation, auto_dt, check_dt
+from .state import GrainState
 
 Progress = Callable[[float, float, str], None]
 
@@ -47,7 +52,9 @@ def outline_from_config(cfg: RunConfig) -> Outline:
     if it.shape == "ellipse":
         a = it.semi_major if it.semi_major is not None else 0.5 * it.diameter
         b = it.semi_minor if it.semi_minor is not None else 0.25 * it.diameter
-        return make_outline("ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack)
+        return make_outline(
+            "ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack
+        )
     return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
 
 
@@ -62,8 +69,17 @@ def drag_dt(cfg: RunConfig) -> float:
     return dt
 
 
-SUMMARY_SERIES = ("drag", "lift", "lift_top", "lift_bottom", "drag_top", "drag_bottom",
-                  "contacts", "contacts_top", "contacts_bottom")
+SUMMARY_SERIES = (
+    "drag",
+    "lift",
+    "lift_top",
+    "lift_bottom",
+    "drag_top",
+    "drag_bottom",
+    "contacts",
+    "contacts_top",
+    "contacts_bottom",
+)
 
 
 def mean_sem(values: np.ndarray, blocks: int) -> tuple[float, float]:
@@ -83,7 +99,6 @@ class RunResult:
     dataset: xr.Dataset
     summary: dict[str, Any]
     path: Path | None = None
-    bed: SettledBed | None = field(default=None, repr=False)
 
 
 class DragExperiment:
@@ -118,73 +133,165 @@ class DragExperiment:
             lift = self.outline.area / cfg.container.width
             iy = check_depth(cfg, self.outline, base.surface_height + lift)
             bed = settled_bed(
-                cfg, cache=self.cache, use_cache=self.use_cache, progress=self.progress,
+                cfg,
+                cache=self.cache,
+                use_cache=self.use_cache,
+                progress=self.progress,
                 intruder=(self.outline, x0, iy),
             )
             state = bed.state.copy()
         sim = Simulation(
-            state, dt=self.dt, contact=cfg.contact, gravity=cfg.container.gravity,
-            width=cfg.container.width, intruder=self.outline, intruder_position=(x0, iy),
-            numerics=cfg.numerics, profile_bins=cfg.measure.profile_bins,
+            state,
+            dt=self.dt,
+            contact=cfg.contact,
+            gravity=cfg.container.gravity,
+            width=cfg.container.width,
+            intruder=self.outline,
+            intruder_position=(x0, iy),
+            numerics=cfg.numerics,
+            profile_bins=cfg.measure.profile_bins,
         )
         if cfg.bed.insertion == "carve" and cfg.bed.relax_time > 0:
             sim.run(int(math.ceil(cfg.bed.relax_time / self.dt)))
         surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
         return sim, bed, surface
 
-    def run(self, out: str | os.PathLike | None = None) -> RunResult:
-        """Prepare, drag, measure; write the result file if ``out`` is given."""
+    def _plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
+        """Step counts and schedules of the drag phase, fixed when it starts."""
+        cfg = self.cfg
+        steps = int(math.ceil(cfg.resolved_travel() / (cfg.drag.speed * self.dt)))
+        every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
+        samples = steps // every
+        n_snap = cfg.measure.snapshots
+        start = sim.step
+        x_start, iy = sim.intruder_position
+        return {
+            "start_step": start,
+            "t0": sim.time,
+            "steps": steps,
+            "every": every,
+            "x_start": x_start,
+            "iy": iy,
+            "surface": surface,
+            "bed_from_cache": bed.from_cache,
+            "snap_steps": sorted(
+                {start + every * max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)}
+            ),
+        }
+
+    def _recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
+        cfg = self.cfg
+        t0 = plan["t0"]
+        transient_time = cfg.resolved_transient() / cfg.drag.speed
+        return {
+            "forces": IntruderRecorder(
+                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"]
+            ),
+            "flow": FlowField(
+                cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time
+            ),
+            "snaps": SnapshotRecorder(plan["snap_steps"], t0),
+        }
+
+    def _restore(self, saved: dict[str, Any]) -> Simulation:
+        """A Simulation continuing bit for bit from a checkpoint's saved state."""
+        cfg = self.cfg
+        state = GrainState(saved["dyn"], saved["prop"], saved["ids"])
+        sim = Simulation(
+            state,
+            dt=self.dt,
+            contact=cfg.contact,
+            gravity=cfg.container.gravity,
+            width=cfg.container.width,
+            intruder=self.outline,
+            numerics=cfg.numerics,
+            profile_bins=cfg.measure.profile_bins,
+        )
+        sim.set_state(saved)
+        return sim
+
+    def run(
+        self,
+        out: str | os.PathLike | None = None,
+        *,
+        resume: bool = False,
+        checkpoint_every: int | None = None,
+        checkpoint_wall: float | None = 600.0,
+    ) -> RunResult:
+        """Prepare, drag, measure; write the result file if ``out`` is given.
+
+        With ``out``, a checkpoint ``out.ckpt`` is written every ``checkpoint_every`` steps
+        and/or ``checkpoint_wall`` seconds of wall time (at the next sample), and when
+        SIGTERM or SIGINT arrives (then :class:`RunInterrupted` is raised). ``resume``
+        continues from that checkpoint, bitwise identical to an uninterrupted run, or returns
+        the finished result if ``out`` is already complete.
+        """
         cfg = self.cfg
         wall0 = time.perf_counter()
-        sim, bed, surface = self.prepare()
-        speed = cfg.drag.speed
-        x_start, iy = sim.intruder_position
-        travel = cfg.resolved_travel()
-        steps = int(math.ceil(travel / (speed * self.dt)))
-        every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
-        t0 = sim.time
-        transient_time = cfg.resolved_transient() / speed
-        sim.take_intruder_sums()  # discard what the relaxation accumulated
-        forces = IntruderRecorder(self.outline.face_names, cfg.measure.profile_bins, t0, x_start)
-        flow = FlowField(cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time)
-        n_snap = cfg.measure.snapshots
-        samples = steps // every
-        snap_steps = sorted(
-            {sim.step + every * max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)}
-        )
-        snaps = SnapshotRecorder(snap_steps, t0)
-        sim.set_intruder_velocity(speed, 0.0)
-        sim.attach(forces, every)
-        sim.attach(flow, every)
-        sim.attach(snaps, every)
+        out = Path(out) if out is not None else None
+        ckpt = checkpoint_path(out) if out is not None else None
+        if resume and out is not None and is_complete(out):
+            ds = read_result(out)
+            return RunResult(dataset=ds, summary=summary_from_attrs(ds), path=out)
+        config_text = cfg.model_dump_json()
+        if resume and ckpt is not None and ckpt.exists():
+            payload = load_checkpoint(ckpt)
+            if payload["config"] != config_text:
+                raise CheckpointError(
+                    f"checkpoint {ckpt} belongs to a different configuration; use the same "
+                    "flags as the interrupted run, or delete the checkpoint"
+                )
+            plan, recorders = payload["plan"], payload["recorders"]
+            sim = self._restore(payload["sim"])
+        else:
+            sim, bed, surface = self.prepare()
+            sim.take_intruder_sums()  # discard what the relaxation accumulated
+            sim.set_intruder_velocity(cfg.drag.speed, 0.0)
+            plan = self._plan(sim, bed, surface)
+            recorders = self._recorders(plan)
+        every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
+        for recorder in recorders.values():
+            sim.attach(recorder, every, origin)
         if self.progress is not None:
-            report = max(steps // 200, every)
             progress = self.progress
-            first = sim.step
-            sim.attach(lambda s: progress(s.step - first, steps, "dragging"), report)
+            report = every * max(steps // (200 * every), 1)
+            sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
+        guard = _Checkpointer(ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall)
+        sim.attach(guard, every, origin)
         wall_drag = time.perf_counter()
-        sim.run(steps)
+        with guard.signals():
+            sim.run(origin + steps - sim.step)
         wall_drag = time.perf_counter() - wall_drag
         sim.detach_all()
-        ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="drop")
-        ds.attrs["field_samples"] = flow.samples
-        in_avg = (ds["displacement"].values >= cfg.resolved_transient()).astype(np.int8)
+        ds = self._dataset(recorders)
+        wall = time.perf_counter() - wall0
+        summary = self._summary(ds, sim, plan, wall, wall_drag)
+        ds.attrs.update(self._attrs(summary))
+        path = None
+        if out is not None:
+            path = write_result(ds, out)
+            summary["output"] = str(path)
+            ds.attrs["output"] = str(path)
+            if ckpt is not None and ckpt.exists():
+                ckpt.unlink()
+        return RunResult(dataset=ds, summary=summary, path=path)
+
+    def _dataset(self, recorders: dict[str, Any]) -> xr.Dataset:
+        """The result dataset from the recorders (see the result schema in the README)."""
+        forces, flow, snaps = recorders["forces"], recorders["flow"], recorders["snaps"]
+        ds = xr.merge(
+            [forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override"
+        )
+        ds.attrs = {"field_samples": flow.samples}
+        in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
         pts = self.outline.boundary_points(200)
         ds["intruder_outline_x"] = ("outline_point", pts[:, 0], {"units": "m"})
         ds["intruder_outline_y"] = ("outline_point", pts[:, 1], {"units": "m"})
-        wall = time.perf_counter() - wall0
-        summary = self._summary(ds, sim, steps, surface, iy, bed, wall, wall_drag)
-        ds.attrs.update(self._attrs(summary))
-        path = None
-        if out is not None:
-            path = write_result(ds, Path(out))
-            summary["output"] = str(path)
-            ds.attrs["output"] = str(path)
-        return RunResult(dataset=ds, summary=summary, path=path, bed=bed)
+        return ds
 
     # ------------------------------------------------------------------ reporting
-    def _summary(self, ds, sim, steps, surface, iy, bed, wall, wall_drag) -> dict[str, Any]:
+    def _summary(self, ds, sim, plan, wall, wall_drag) -> dict[str, Any]:
         cfg = self.cfg
         mask = ds["in_average"].values == 1
         out: dict[str, Any] = {}
@@ -193,6 +300,7 @@ class DragExperiment:
             out[f"{name}_mean"] = float(mean)
             out[f"{name}_sem"] = float(sem)
         m_small = min(cfg.grains.masses)
+        surface, iy, steps = plan["surface"], plan["iy"], plan["steps"]
         out.update(
             shape=cfg.intruder.shape,
             speed=cfg.drag.speed,
@@ -209,7 +317,7 @@ class DragExperiment:
             samples=int(ds.sizes["time"]),
             samples_averaged=int(mask.sum()),
             threads=int(sim.threads),
-            bed_from_cache=bool(bed.from_cache),
+            bed_from_cache=bool(plan["bed_from_cache"]),
             wall_s=float(wall),
             drag_wall_s=float(wall_drag),
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
@@ -233,23 +341,135 @@ class DragExperiment:
         return attrs
 
 
+class RunInterrupted(RuntimeError):
+    """SIGTERM/SIGINT stopped a run; the message says where its checkpoint is."""
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = signum
+
+
+class _Checkpointer:
+    """Observer writing checkpoints on a step or wall-time cadence and on SIGTERM/SIGINT."""
+
+    def __init__(self, path, plan, recorders, config_text, every_steps, every_wall) -> None:
+        self.path = path
+        self.plan = plan
+        self.recorders = recorders
+        self.config_text = config_text
+        self.every_steps = every_steps
+        self.every_wall = every_wall
+        self.last_step: int | None = None
+        self.last_wall = time.monotonic()
+        self.signum: int | None = None
+
+    def write(self, sim: Simulation) -> None:
+        save_checkpoint(
+            self.path,
+            {
+                "config": self.config_text,
+                "plan": self.plan,
+                "recorders": self.recorders,
+                "sim": sim.get_state(),
+            },
+        )
+        self.last_step = sim.step
+        self.last_wall = time.monotonic()
+
+    def __call__(self, sim: Simulation) -> None:
+        if self.last_step is None:
+            self.last_step = sim.step
+        if self.signum is not None:
+            where = ""
+            if self.path is not None:
+                self.write(sim)
+                where = f"; checkpoint {self.path} written, continue with --resume"
+            raise RunInterrupted(
+                f"run stopped by signal {self.signum} at step {sim.step}{where}", self.signum
+            )
+        if self.path is None:
+            return
+        due_steps = self.every_steps is not None and sim.step - self.last_step >= self.every_steps
+        due_wall = (
+            self.every_wall is not None and time.monotonic() - self.last_wall >= self.every_wall
+        )
+        if due_steps or due_wall:
+            self.write(sim)
+
+    @contextlib.contextmanager
+    def signals(self):
+        """Turn SIGTERM/SIGINT into a checkpoint at the next sample (main thread only)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def handler(signum, _frame):
+            self.signum = signum
+
+        old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            yield
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
+def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
+    """The run summary stored in a result file's attributes."""
+    keys = [f"{n}_{k}" for n in SUMMARY_SERIES for k in ("mean", "sem")] + [
+        "shape",
+        "speed",
+        "depth",
+        "depth_measured",
+        "surface_height",
+        "intruder_y",
+        "froude",
+        "seed",
+        "grains",
+        "steps",
+        "dt",
+        "t_c",
+        "samples",
+        "samples_averaged",
+        "threads",
+        "bed_from_cache",
+        "wall_s",
+        "drag_wall_s",
+        "particle_steps_per_s",
+        "output",
+    ]
+    return {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
+
+
 def config_from_overrides(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
     """A RunConfig from flat names (``speed``, ``depth``, ``shape``, ``grains``, ``width``,
     ``travel``, ``seed``, ``threads``, ...) or dotted ``section.name`` keys."""
     data = base.model_dump() if base is not None else {}
     aliases = {
-        "speed": "drag.speed", "depth": "drag.depth", "travel": "drag.travel",
-        "start_x": "drag.start_x", "shape": "intruder.shape", "diameter": "intruder.diameter",
-        "grains": "bed.grains", "seed": "bed.seed", "width": "container.width",
-        "threads": "numerics.threads", "dt": "numerics.dt",
+        "speed": "drag.speed",
+        "depth": "drag.depth",
+        "travel": "drag.travel",
+        "start_x": "drag.start_x",
+        "shape": "intruder.shape",
+        "diameter": "intruder.diameter",
+        "grains": "bed.grains",
+        "seed": "bed.seed",
+        "width": "container.width",
+        "threads": "numerics.threads",
+        "dt": "numerics.dt",
     }
     for key, value in overrides.items():
         if value is None:
             continue
         dotted = aliases.get(key, key)
         if "." not in dotted:
-            raise ValueError(f"unknown run parameter {key!r}; use one of {sorted(aliases)} "
-                             "or section.name")
+            raise ValueError(
+                f"unknown run parameter {key!r}; use one of {sorted(aliases)} or section.name"
+            )
         section, name = dotted.split(".", 1)
         data.setdefault(section, {})[name] = value
     return RunConfig.model_validate(data)
@@ -261,8 +481,9 @@ def run(
     out: str | os.PathLike | None = None,
     cache: str | os.PathLike | None = None,
     progress: Progress | None = None,
+    resume: bool = False,
     **overrides: Any,
 ) -> RunResult:
     """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``."""
     cfg = config_from_overrides(cfg, **overrides) if overrides or cfg is None else cfg
-    return DragExperiment(cfg, cache=cache, progress=progress).run(out)
+    return DragExperiment(cfg, cache=cache, progress=progress).run(out, resume=resume)

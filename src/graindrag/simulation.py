@@ -131,11 +131,13 @@ class Simulation:
         m_min = float(state.mass.min())
         check_dt(dt, m_min, contact.kappa, numerics.dt_speed or 1.0)
         if contact.friction == "regularized":
-            ratio = contact.gamma_t * dt / m_min
+            # the slip of two equal disks relaxes as u <- u (1 - gamma_t dt k) with
+            # k = 2/m + 2 r^2/I = 6/m; the explicit update is monotone only for gamma_t dt k < 1
+            ratio = 6.0 * contact.gamma_t * dt / m_min
             if ratio >= 1.0:
                 raise ValueError(
                     f"contact.gamma_t={contact.gamma_t:g} N s/m is unstable with dt={dt:.3g} s: "
-                    f"gamma_t*dt/m must be < 1, so gamma_t < {m_min / dt:.3g} N s/m"
+                    f"6*gamma_t*dt/m must be < 1, so gamma_t < {m_min / (6 * dt):.3g} N s/m"
                 )
         self._check_inside(state, width)
         self.dt = float(dt)
@@ -222,11 +224,16 @@ class Simulation:
         self._fresh = True
 
     # ----------------------------------------------------------------- observers and running
-    def attach(self, callback: Observer, every: int) -> None:
-        """Call ``callback(sim)`` every ``every`` steps (first call after ``every`` steps)."""
+    def attach(self, callback: Observer, every: int, origin: int | None = None) -> None:
+        """Call ``callback(sim)`` at steps ``origin + k*every`` after now (origin: now).
+
+        A resumed run passes the original origin so its observers keep their schedule.
+        """
         if every < 1:
             raise ValueError(f"observer interval must be >= 1 step, got {every}")
-        self._observers.append(_Scheduled(callback, int(every), self.step + int(every)))
+        start = self.step if origin is None else int(origin)
+        k = max((self.step - start) // every + 1, 1)
+        self._observers.append(_Scheduled(callback, int(every), start + k * int(every)))
 
     def detach_all(self) -> None:
         self._observers.clear()
@@ -251,12 +258,29 @@ class Simulation:
         init = self._fresh
         self._fresh = False
         status, done, self.nbr = engine.advance(
-            self.state.dyn, self.state.prop, self.frc, self.state.ids, self.ref, self.nbr,
-            self.nnb, self.buf, self.prims, self.ist, self.cp, self.opt, self.par, self.acc,
-            self.faces, self.prof, self.stats, self.diag, nsteps, init,
+            self.state.dyn,
+            self.state.prop,
+            self.frc,
+            self.state.ids,
+            self.ref,
+            self.nbr,
+            self.nnb,
+            self.buf,
+            self.prims,
+            self.ist,
+            self.cp,
+            self.opt,
+            self.par,
+            self.acc,
+            self.faces,
+            self.prof,
+            self.stats,
+            self.diag,
+            nsteps,
+            init,
         )
         self.step += done
-        self.time += done * self.dt
+        self.time = self.step * self.dt  # not a running sum: independent of how runs split
         if status != OK:
             raise SimulationBlowup(self._describe_failure(status))
 
@@ -280,6 +304,38 @@ class Simulation:
             f"simulation blew up at step {step} (t = {self.time:.6g} s, dt = {self.dt:.3g} s): "
             f"{what}. Reduce dt (numerics.dt_fraction) or check the input."
         )
+
+    # ----------------------------------------------------------------- exact checkpoints
+    _STATE_ARRAYS = ("frc", "ref", "nbr", "nnb", "buf", "stats", "acc", "faces", "prof", "ist")
+
+    def get_state(self) -> dict[str, object]:
+        """Everything the step loop depends on, for a bitwise-exact continuation."""
+        out: dict[str, object] = {name: getattr(self, name).copy() for name in self._STATE_ARRAYS}
+        out.update(
+            dyn=self.state.dyn.copy(),
+            prop=self.state.prop.copy(),
+            ids=self.state.ids.copy(),
+            step=self.step,
+            fresh=self._fresh,
+            threads=self.threads,
+        )
+        return out
+
+    def set_state(self, saved: dict[str, object]) -> None:
+        """Restore :meth:`get_state` output (same configuration and thread count)."""
+        if saved["threads"] != self.threads:
+            raise ValueError(
+                f"checkpoint was written with {saved['threads']} threads, this run has "
+                f"{self.threads}: bitwise continuation needs the same numerics.threads"
+            )
+        for name in self._STATE_ARRAYS:
+            setattr(self, name, np.array(saved[name], copy=True))
+        self.state.dyn = np.array(saved["dyn"], copy=True)
+        self.state.prop = np.array(saved["prop"], copy=True)
+        self.state.ids = np.array(saved["ids"], copy=True)
+        self.step = int(saved["step"])
+        self.time = self.step * self.dt
+        self._fresh = bool(saved["fresh"])
 
     # ----------------------------------------------------------------- measurements
     @property
@@ -308,8 +364,14 @@ class Simulation:
         s = self.state
         kappa_wall = self.cp[law.GRAIN_WALL, law.KAPPA]
         e_el = elastic_energy(
-            s.dyn, s.prop, self.nbr, self.nnb, self.contact.kappa, kappa_wall,
-            self.width if self.width is not None else 0.0, self.width is not None,
+            s.dyn,
+            s.prop,
+            self.nbr,
+            self.nnb,
+            self.contact.kappa,
+            kappa_wall,
+            self.width if self.width is not None else 0.0,
+            self.width is not None,
         )
         return float(e_el + self.gravity * np.sum(s.mass * s.dyn[Y]))
 

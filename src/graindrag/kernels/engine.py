@@ -308,8 +308,17 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
             continue
         lever = max(sd, 0.0)
         fx, fy, tq, _ = _body_contact(
-            delta, nx, ny, dyn[VX, i] - ivx, dyn[VY, i] - ivy, dyn[W, i], lever, cp,
-            GRAIN_INTRUDER, clamp, model,
+            delta,
+            nx,
+            ny,
+            dyn[VX, i] - ivx,
+            dyn[VY, i] - ivy,
+            dyn[W, i],
+            lever,
+            cp,
+            GRAIN_INTRUDER,
+            clamp,
+            model,
         )
         frc[FX, i] += fx
         frc[FY, i] += fy
@@ -351,8 +360,26 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
 
 @nb.njit(cache=True)
 def compute_forces(
-    dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
-    worst, worst_i, worst_j, diag,
+    dyn,
+    prop,
+    frc,
+    nbr,
+    nnb,
+    buf,
+    ilist,
+    prims,
+    ist,
+    n,
+    cp,
+    opt,
+    par,
+    acc,
+    faces,
+    prof,
+    worst,
+    worst_i,
+    worst_j,
+    diag,
 ):
     """All contact forces at the current state; returns a status code (blow-up check)."""
     pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, worst_j)
@@ -433,8 +460,26 @@ def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
 
 @nb.njit(cache=True)
 def advance(
-    dyn, prop, frc, ids, ref, nbr, nnb, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init,
+    dyn,
+    prop,
+    frc,
+    ids,
+    ref,
+    nbr,
+    nnb,
+    buf,
+    prims,
+    ist,
+    cp,
+    opt,
+    par,
+    acc,
+    faces,
+    prof,
+    stats,
+    diag,
+    nsteps,
+    init,
 ):
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
@@ -475,8 +520,26 @@ def advance(
         stats[S_INTRUDER_REBUILDS] += 1
     if init:
         status = compute_forces(
-            dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces,
-            prof, worst, worst_i, worst_j, diag,
+            dyn,
+            prop,
+            frc,
+            nbr,
+            nnb,
+            buf,
+            ilist,
+            prims,
+            ist,
+            n,
+            cp,
+            opt,
+            par,
+            acc,
+            faces,
+            prof,
+            worst,
+            worst_i,
+            worst_j,
+            diag,
         )
         if status != OK:
             diag[D_STEP] = 0
@@ -509,8 +572,26 @@ def advance(
                 ist[I_DISP0] = maxdisp
                 stats[S_INTRUDER_REBUILDS] += 1
         status = compute_forces(
-            dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces,
-            prof, worst, worst_i, worst_j, diag,
+            dyn,
+            prop,
+            frc,
+            nbr,
+            nnb,
+            buf,
+            ilist,
+            prims,
+            ist,
+            n,
+            cp,
+            opt,
+            par,
+            acc,
+            faces,
+            prof,
+            worst,
+            worst_i,
+            worst_j,
+            diag,
         )
         _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
         if status == OK:

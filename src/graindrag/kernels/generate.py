@@ -7,8 +7,22 @@ import numba as nb
 
 @nb.njit(cache=True)
 def rsa_fill(
-    radii, cand_x, cand_y, placed_x, placed_y, n_placed, x_lo, y_lo, cell, nx, ny, head, nxt,
-    excl_x, excl_y, excl_r,
+    radii,
+    cand_x,
+    cand_y,
+    placed_x,
+    placed_y,
+    n_placed,
+    x_lo,
+    y_lo,
+    cell,
+    nx,
+    ny,
+    head,
+    nxt,
+    excl_x,
+    excl_y,
+    excl_r,
 ):
     """Place grains ``n_placed, n_placed+1, ...`` at the first candidates that fit.
 

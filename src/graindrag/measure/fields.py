@@ -34,8 +34,17 @@ class FlowField:
             return
         ix, iy = sim.intruder_position
         bin_window(
-            sim.state.dyn, sim.state.prop, ix, iy, self.x0, self.y0, self.cell, self.count,
-            self.svx, self.svy, self.sarea,
+            sim.state.dyn,
+            sim.state.prop,
+            ix,
+            iy,
+            self.x0,
+            self.y0,
+            self.cell,
+            self.count,
+            self.svx,
+            self.svy,
+            self.sarea,
         )
         self.samples += 1
 

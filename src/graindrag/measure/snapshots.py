@@ -59,7 +59,11 @@ class SnapshotRecorder:
                 "grain_vx": (dims, stack("vx"), {"units": "m s-1"}),
                 "grain_vy": (dims, stack("vy"), {"units": "m s-1"}),
                 "grain_spin": (dims, stack("spin"), {"units": "rad s-1"}),
-                "grain_force": (dims, stack("force"), {"units": "N", "long_name": "|contact force|"}),
+                "grain_force": (
+                    dims,
+                    stack("force"),
+                    {"units": "N", "long_name": "|contact force|"},
+                ),
                 "grain_radius": ("grain", self.radius, {"units": "m"}),
             }
         )
