@@ -1,0 +1,134 @@
+"""Killed runs resume bit for bit; SIGTERM checkpoints; damaged checkpoints are refused."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graindrag.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from graindrag.io import is_complete, read_result
+
+RUN = [
+    "--grains",
+    "1000",
+    "--width",
+    "10 cm",
+    "--travel",
+    "4 cm",
+    "--depth",
+    "2 cm",
+    "--speed",
+    "0.2 m/s",
+    "--threads",
+    "1",
+    "--seed",
+    "5",
+    "--quiet",
+]
+
+
+def _cmd(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "graindrag", "run", *RUN, "--out", str(out), *extra]
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory) -> dict[str, str]:
+    cache = tmp_path_factory.mktemp("beds")
+    return {**os.environ, "GRAINDRAG_CACHE": str(cache)}
+
+
+@pytest.fixture(scope="module")
+def reference(env, tmp_path_factory) -> Path:
+    """The uninterrupted run (it also settles the bed the others reuse)."""
+    out = tmp_path_factory.mktemp("ref") / "ref.nc"
+    subprocess.run(_cmd(out, "--checkpoint-every", "2000"), env=env, check=True, timeout=600)
+    return out
+
+
+def _same_arrays(a: Path, b: Path) -> None:
+    da, db = read_result(a), read_result(b)
+    assert set(da.data_vars) == set(db.data_vars)
+    for name in da.data_vars:
+        x, y = da[name].values, db[name].values
+        if x.dtype.kind == "f":
+            assert np.array_equal(x, y, equal_nan=True), name
+        else:
+            assert np.array_equal(x, y), name
+    assert da.attrs["drag_mean"] == db.attrs["drag_mean"]
+
+
+def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_path) -> None:
+    out = tmp_path / "killed.nc"
+    rng = random.Random(2013)
+    kills = 0
+    for _attempt in range(12):
+        proc = subprocess.Popen(
+            _cmd(out, "--resume", "--checkpoint-every", "2000"),
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+        if kills < 3:
+            # startup + cache load take ~2-4 s, the drag ~2-4 s: kills land in all phases
+            time.sleep(rng.uniform(1.5, 7.0))
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGKILL)
+                kills += 1
+        proc.wait(timeout=600)
+        if proc.returncode == 0 and is_complete(out):
+            break
+    assert kills >= 1  # at least one kill landed before the run finished
+    assert is_complete(out)
+    assert not (out.parent / (out.name + ".ckpt")).exists()  # removed once the result exists
+    _same_arrays(reference, out)
+
+
+def test_sigterm_writes_checkpoint_and_resumes(reference, env, tmp_path) -> None:
+    out = tmp_path / "term.nc"
+    proc = subprocess.Popen(
+        _cmd(out), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    ckpt = out.parent / (out.name + ".ckpt")
+    # wait until the drag is running: its first sample makes the checkpointer live
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=600)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before SIGTERM arrived (machine much faster than assumed)")
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert ckpt.exists() and "--resume" in stderr
+    done = subprocess.run(_cmd(out, "--resume"), env=env, capture_output=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    _same_arrays(reference, out)
+
+
+def test_damaged_checkpoint_is_refused(tmp_path) -> None:
+    path = save_checkpoint(tmp_path / "c.ckpt", {"config": "{}", "x": np.arange(1000.0)})
+    assert load_checkpoint(path)["x"][-1] == 999.0
+    raw = path.read_bytes()
+    path.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_checkpoint(path)
+    path.write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="not a graindrag checkpoint"):
+        load_checkpoint(path)
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint(tmp_path / "missing.ckpt")
+
+
+def test_resume_of_a_finished_run_does_no_work(reference, env) -> None:
+    t0 = time.perf_counter()
+    done = subprocess.run(
+        _cmd(reference, "--resume", "--json"), env=env, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    assert '"drag_mean"' in done.stdout
+    assert time.perf_counter() - t0 < 60  # no simulation: only start-up
