@@ -245,6 +245,7 @@ def _save(path: Path, bed: SettledBed) -> None:
             np.savez(fh, dyn=s.dyn, radius=s.radius, mass=s.mass, meta=np.array(json.dumps(meta)))
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # a shared cache (cluster workers) must be readable by all
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -357,14 +358,31 @@ def depth_limits(cfg: RunConfig, outline: Outline, surface: float) -> tuple[floa
     return 0.0, surface - below - floor_gap
 
 
-def check_depth(cfg: RunConfig, outline: Outline, surface: float) -> float:
-    """The intruder's height ``surface - depth``, or a clear error if the bed is too shallow."""
+def surface_upper_bound(cfg: RunConfig) -> float:
+    """A height the settled surface cannot exceed: the grains' area at packing fraction 0.7.
+
+    Settled random 2D bidisperse packings measure 0.80-0.85 here; the bound lets hopeless
+    depths be refused before any settling.
+    """
+    n = cfg.bed.grains
+    n_small = int(round(cfg.grains.fraction_small * n))
+    r1, r2 = 0.5 * np.asarray(cfg.grains.diameters)
+    area = np.pi * (n_small * r1**2 + (n - n_small) * r2**2)
+    return float(area / (0.7 * cfg.container.width)) + max(cfg.grains.diameters)
+
+
+def check_depth(cfg: RunConfig, outline: Outline, surface: float, bound: bool = False) -> float:
+    """The intruder's height ``surface - depth``, or a clear error if the bed is too shallow.
+
+    ``bound``: ``surface`` is only an upper bound (checked before the bed is settled).
+    """
     lo, hi = depth_limits(cfg, outline, surface)
     depth = cfg.drag.depth
     if not lo < depth <= hi:
         raise BedError(
-            f"drag.depth={depth:g} m is deeper than the bed allows: the settled surface is at "
-            f"{surface:g} m, so depth must be in ({lo:g}, {hi:g}] m for this intruder "
+            f"drag.depth={depth:g} m is deeper than the bed allows: the settled surface is "
+            f"{'at most' if bound else 'at'} {surface:.4g} m, so depth must be in "
+            f"({lo:g}, {hi:.4g}] m for this intruder "
             f"(more bed.grains make a deeper bed)"
         )
     return surface - depth

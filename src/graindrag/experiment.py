@@ -31,6 +31,7 @@ from .bed import (
     check_depth,
     free_surface_height,
     settled_bed,
+    surface_upper_bound,
 )
 from .checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from .config import RunConfig, flatten_for_attrs
@@ -118,6 +119,7 @@ class DragExperiment:
         self.progress = progress
         self.outline = outline_from_config(cfg)
         self.dt = drag_dt(cfg)
+        check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
 
     # ------------------------------------------------------------------ phases
     def prepare(self) -> tuple[Simulation, SettledBed, float]:
@@ -279,9 +281,7 @@ class DragExperiment:
     def _dataset(self, recorders: dict[str, Any]) -> xr.Dataset:
         """The result dataset from the recorders (see the result schema in the README)."""
         forces, flow, snaps = recorders["forces"], recorders["flow"], recorders["snaps"]
-        ds = xr.merge(
-            [forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override"
-        )
+        ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override")
         ds.attrs = {"field_samples": flow.samples}
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
