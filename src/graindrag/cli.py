@@ -196,7 +196,9 @@ def execute(
                 cfg, cache=cache, use_cache=use_cache, progress=_progress_callback(progress)
             )
             result = exp.run(
-                out, resume=resume, checkpoint_every=checkpoint_every,
+                out,
+                resume=resume,
+                checkpoint_every=checkpoint_every,
                 checkpoint_wall=checkpoint_wall,
             )
     except RunInterrupted as exc:
@@ -267,8 +269,14 @@ def run(
     if checkpoint_wall < 0:
         _fail(InputError(f"--checkpoint-wall must be >= 0 s, got {checkpoint_wall}"))
     execute(
-        cfg, out, as_json=json_, cache=cache_dir, use_cache=not no_cache, quiet=quiet,
-        resume=resume, checkpoint_every=checkpoint_every,
+        cfg,
+        out,
+        as_json=json_,
+        cache=cache_dir,
+        use_cache=not no_cache,
+        quiet=quiet,
+        resume=resume,
+        checkpoint_every=checkpoint_every,
         checkpoint_wall=checkpoint_wall if checkpoint_wall > 0 else None,
     )
 
@@ -314,6 +322,53 @@ def demo(
     paths = save(fig, out / "demo")
     if not json_:
         err.print(f"figures: {', '.join(str(p) for p in paths)}")
+
+
+@app.command()
+def plot(
+    result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],
+    out: Annotated[Path | None, Opt(help="directory for the figures (default: beside it)")] = None,
+) -> None:
+    """Figures of one run: time series, snapshot with profiles, profiles, flow fields."""
+    from .io import ResultFileError, read_result
+    from .plotting import plot_fields, plot_profiles, plot_snapshot, plot_time_series, save
+
+    try:
+        ds = read_result(result)
+    except ResultFileError as exc:
+        _fail(exc)
+    folder = out if out is not None else result.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    figures = {"series": plot_time_series, "profiles": plot_profiles, "fields": plot_fields}
+    if "grain_x" in ds:
+        figures["snapshot"] = plot_snapshot
+    for name, draw in figures.items():
+        written += save(draw(ds), folder / f"{result.stem}-{name}")
+    err.print("figures: " + ", ".join(str(p) for p in written))
+
+
+@app.command()
+def export(
+    result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],
+    out: Annotated[Path, Opt(help="output file: .xyz/.extxyz (OVITO) or .vtk (ParaView)")],
+    snapshot: Annotated[int, Opt(help="snapshot index (negative: from the end)")] = -1,
+) -> None:
+    """Export a stored configuration for OVITO (extended XYZ) or ParaView (VTK)."""
+    from .export import write_snapshot
+    from .io import ResultFileError, read_result
+
+    try:
+        ds = read_result(result)
+        if "grain_x" not in ds:
+            raise InputError(f"{result} holds no snapshots (measure.snapshots = 0)")
+        count = ds.sizes["snapshot"]
+        if not -count <= snapshot < count:
+            raise InputError(f"--snapshot must be in [{-count}, {count - 1}], got {snapshot}")
+        paths = write_snapshot(ds, snapshot % count, out)
+    except (ResultFileError, InputError, ValueError) as exc:
+        _fail(exc)
+    err.print("written: " + ", ".join(str(p) for p in paths))
 
 
 def _register_study_commands() -> None:

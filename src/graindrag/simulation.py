@@ -149,7 +149,7 @@ class Simulation:
         self.ref = np.zeros((2, n))
         self.nbr = np.zeros((n, 16), dtype=np.int32)
         self.nnb = np.zeros(n, dtype=np.int32)
-        self.buf = np.zeros((self.threads if self.threads > 1 else 1, N_FRC, n))
+        self.buf = np.zeros((self.threads, N_FRC, n))  # per-chunk halo buffers, kept zero
         self.stats = np.zeros(N_STATS, dtype=np.int64)
         self.diag = np.zeros(N_DIAG)
         self.acc = np.zeros(N_ACC)

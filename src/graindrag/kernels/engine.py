@@ -121,11 +121,13 @@ def _body_contact(delta, nx, ny, vrx, vry, w, lever, cp, row, clamp, model):
 
 @nb.njit(cache=True, parallel=True)
 def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, worst_j):
-    """Grain-grain contact forces of the half list, into ``frc`` (zeroed first).
+    """Grain-grain contact forces of the half list, into ``frc`` (overwritten).
 
-    With more than one chunk each chunk writes its own buffer ``buf[c]`` and the buffers are
-    summed in a fixed order, so results depend on the chunk count only. The largest
-    overlap/radius of each chunk is written to ``worst`` for the blow-up check.
+    Grains are split into fixed contiguous chunks, one per thread. A chunk writes ``frc``
+    only inside its own index range; a partner j beyond it (j > i, and near i in memory since
+    grains are sorted by cell) goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
+    afterwards in chunk order. No races, and results depend on the chunk count only. The
+    largest overlap/radius of each chunk is written to ``worst`` for the blow-up check.
     """
     nchunk = buf.shape[0]
     clamp = opt[OPT_CLAMP] == 1
@@ -140,17 +142,24 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
     vy = dyn[VY]
     w = dyn[W]
     r = prop[RAD]
+    fxa = frc[FX]
+    fya = frc[FY]
+    tqa = frc[TQ]
     bounds = chunk_bounds(n, nchunk)
+    band = np.zeros(nchunk, dtype=np.int64)
     for ch in nb.prange(nchunk):
-        out = frc if nchunk == 1 else buf[ch]
-        for i in range(n):
-            out[0, i] = 0.0
-            out[1, i] = 0.0
-            out[2, i] = 0.0
+        lo = bounds[ch]
+        hi = bounds[ch + 1]
+        halo = buf[ch]
+        for i in range(lo, hi):
+            fxa[i] = 0.0
+            fya[i] = 0.0
+            tqa[i] = 0.0
+        top = hi
         wmax = 0.0
         wi = -1
         wj = -1
-        for i in range(bounds[ch], bounds[ch + 1]):
+        for i in range(lo, hi):
             xi = x[i]
             yi = y[i]
             ri = r[i]
@@ -171,9 +180,8 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
                     continue
                 dist = math.sqrt(r2)
                 delta = s - dist
-                ratio = delta / min(ri, rj)
-                if ratio > wmax:
-                    wmax = ratio
+                if delta > wmax * min(ri, rj):
+                    wmax = delta / min(ri, rj)
                     wi = i
                     wj = j
                 if dist == 0.0:
@@ -184,8 +192,9 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
                 vrx = vxi - vx[j]
                 vry = vyi - vy[j]
                 vn = vrx * nxp + vry * nyp
-                ai = ri * dist / s
-                aj = rj * dist / s
+                lever = dist / s
+                ai = ri * lever
+                aj = rj * lever
                 vt = -vrx * nyp + vry * nxp - (ai * wi_spin + aj * w[j])
                 fn = normal_force(delta, vn, kappa, sigma, clamp)
                 ft = tangential_force(fn, vt, mu, gamma_t, model)
@@ -194,28 +203,28 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
                 fxi += fx
                 fyi += fy
                 tqi -= ai * ft
-                out[0, j] -= fx
-                out[1, j] -= fy
-                out[2, j] -= aj * ft
-            out[0, i] += fxi
-            out[1, i] += fyi
-            out[2, i] += tqi
+                if j < hi:
+                    fxa[j] -= fx
+                    fya[j] -= fy
+                    tqa[j] -= aj * ft
+                else:
+                    halo[0, j] -= fx
+                    halo[1, j] -= fy
+                    halo[2, j] -= aj * ft
+                    if j >= top:
+                        top = j + 1
+            fxa[i] += fxi
+            fya[i] += fyi
+            tqa[i] += tqi
+        band[ch] = top
         worst[ch] = wmax
         worst_i[ch] = wi
         worst_j[ch] = wj
-    if nchunk > 1:
-        for ch in nb.prange(nchunk):
-            for i in range(bounds[ch], bounds[ch + 1]):
-                sx = 0.0
-                sy = 0.0
-                st = 0.0
-                for b in range(nchunk):
-                    sx += buf[b, 0, i]
-                    sy += buf[b, 1, i]
-                    st += buf[b, 2, i]
-                frc[0, i] = sx
-                frc[1, i] = sy
-                frc[2, i] = st
+    for ch in range(nchunk):
+        for j in range(bounds[ch + 1], band[ch]):
+            for f in range(3):
+                frc[f, j] += buf[ch, f, j]
+                buf[ch, f, j] = 0.0
 
 
 @nb.njit(cache=True)
