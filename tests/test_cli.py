@@ -60,6 +60,19 @@ def test_run_json_end_to_end(tmp_path) -> None:
     assert summary["output"] == str(out) and out.exists()
     assert summary["speed"] == pytest.approx(1.0)
     assert summary["depth"] == pytest.approx(0.015)
+    # the per-run figures and the OVITO / ParaView exports of the same file
+    res = CliRunner().invoke(app, ["plot", str(out), "--out", str(tmp_path / "figs")])
+    assert res.exit_code == 0, res.output
+    for name in ("series", "profiles", "fields", "snapshot"):
+        assert (tmp_path / "figs" / f"r-{name}.png").stat().st_size > 1000
+    res = CliRunner().invoke(app, ["export", str(out), "--out", str(tmp_path / "s.xyz")])
+    assert res.exit_code == 0, res.output
+    lines = (tmp_path / "s.xyz").read_text().splitlines()
+    assert int(lines[0]) == len(lines) - 2 == summary["grains"]
+    res = CliRunner().invoke(
+        app, ["export", str(out), "--out", str(tmp_path / "s.vtk"), "--snapshot", "99"]
+    )
+    assert res.exit_code == 2 and "--snapshot" in res.output
 
 
 def test_toml_config_with_unknown_key_suggests(tmp_path) -> None:
