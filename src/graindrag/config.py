@@ -10,9 +10,11 @@ is named here and its default documented:
   run's largest expected relative speed.
 * ``Bed.settle_ke``: the paper's "1e-4 J per disk" would be a speed of ~2 m/s, so it cannot be
   literal; the default criterion is the mean kinetic energy per disk divided by
-  ``m g d`` (mean grain) below ``1e-5`` (an rms speed of ~0.8 mm/s, under 1% of the slowest
-  drag speed). Pure Coulomb friction has no static part (zero slip, zero force), so a bed
-  never stops creeping entirely: the energy falls fast to ~1e-5 m g d and then only slowly.
+  ``m g d`` (mean grain) below ``1e-4``, an rms speed of ~2.5 mm/s, 2.5% of the slowest drag
+  speed. Pure Coulomb friction has no static part (zero slip, zero force), so a bed never
+  stops creeping: the energy falls fast to a floor that grows with the bed's pressure
+  (measured: ~5e-6 m g d for a 10 cm deep bed, ~4e-5 for the paper's 30 cm deep,
+  31,276-grain bed) and then barely decreases.
   Pure Coulomb friction also makes resting grains chatter by ~mu F_N dt / m per step, a
   floor that grows with pressure and dt; so by default (``settle_measure="coarse"``) the
   energy is that of each grain's mean velocity over the check interval ``settle_check``
@@ -140,7 +142,7 @@ class Bed(Section):
         0.40, gt=0.0, le=0.6, description="area fraction of the random generation region"
     )
     settle_ke: float = Field(
-        1e-5, gt=0.0, le=1.0, description="at rest when mean KE per disk < settle_ke*m*g*d"
+        1e-4, gt=0.0, le=1.0, description="at rest when mean KE per disk < settle_ke*m*g*d"
     )
     settle_measure: Literal["coarse", "instantaneous"] = Field(
         "coarse",
