@@ -75,9 +75,11 @@ def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
     cell = np.empty(n, dtype=np.int64)
     x = dyn[X]
     y = dyn[Y]
-    for i in range(n):
-        cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
-        cell[i] = cy * nx + cx
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        for i in range(bounds[ch], bounds[ch + 1]):
+            cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
+            cell[i] = cy * nx + cx
     start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
         start[cell[i] + 1] += 1
@@ -89,7 +91,6 @@ def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
         c = cell[i]
         perm[fill[c]] = i
         fill[c] += 1
-    bounds = chunk_bounds(n, nchunk)
     tmp_d = np.empty((N_DYN, n))
     tmp_p = np.empty((N_PROP, n))
     tmp_id = np.empty(n, dtype=ids.dtype)
@@ -132,18 +133,19 @@ def build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nn
             ri = r[i]
             cx, cy = cell_of(xi, yi, x0, y0, csx, csy, nx, ny)
             cnt = 0
+            ex0 = max(cx - 1, 0)
+            ex1 = min(cx + 1, nx - 1)
             for ey in range(max(cy - 1, 0), min(cy + 2, ny)):
+                # cells of one row are contiguous in memory after the sort: one index range
                 row = ey * nx
-                for ex in range(max(cx - 1, 0), min(cx + 2, nx)):
-                    c = row + ex
-                    for j in range(max(start[c], i + 1), start[c + 1]):
-                        dx = xi - x[j]
-                        dy = yi - y[j]
-                        cut = ri + r[j] + skin
-                        if dx * dx + dy * dy < cut * cut:
-                            if cnt < cap:
-                                nbr[i, cnt] = j
-                            cnt += 1
+                for j in range(max(start[row + ex0], i + 1), start[row + ex1 + 1]):
+                    dx = xi - x[j]
+                    dy = yi - y[j]
+                    cut = ri + r[j] + skin
+                    if dx * dx + dy * dy < cut * cut:
+                        if cnt < cap:
+                            nbr[i, cnt] = j
+                        cnt += 1
             nnb[i] = min(cnt, cap)
             if cnt > worst:
                 worst = cnt
@@ -163,9 +165,8 @@ def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk):
         need = build_half_list(
             dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk
         )
-    for i in range(n):
-        ref[0, i] = dyn[X, i]
-        ref[1, i] = dyn[Y, i]
+    ref[0, :n] = dyn[X, :n]
+    ref[1, :n] = dyn[Y, :n]
     return nbr
 
 
