@@ -369,27 +369,9 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
 
 @nb.njit(cache=True)
 def compute_forces(
-    dyn,
-    prop,
-    frc,
-    nbr,
-    nnb,
-    buf,
-    ilist,
-    prims,
-    ist,
-    n,
-    cp,
-    opt,
-    par,
-    acc,
-    faces,
-    prof,
-    worst,
-    worst_i,
-    worst_j,
-    diag,
-):
+    dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
+    worst, worst_i, worst_j, diag,
+):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check)."""
     pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, worst_j)
     wmax = 0.0
@@ -468,28 +450,32 @@ def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
 
 
 @nb.njit(cache=True)
+def _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp):
+    """Rebuild the intruder's candidate list; remember where and how far grains had moved."""
+    n = dyn.shape[1]
+    ilist = build_intruder_list(dyn, prop, n, ist[I_X], ist[I_Y], reach, iskin)
+    ist[I_XREF] = ist[I_X]
+    ist[I_YREF] = ist[I_Y]
+    ist[I_DISP0] = maxdisp
+    stats[S_INTRUDER_REBUILDS] += 1
+    return ilist
+
+
+@nb.njit(cache=True)
+def _fail(status, step, diag, ids):
+    """Record the failing step and turn memory indices into original grain ids."""
+    diag[D_STEP] = step
+    diag[D_I] = ids[int(diag[D_I])] if diag[D_I] >= 0 else -1
+    if diag[D_J] >= 0:
+        diag[D_J] = ids[int(diag[D_J])]
+    return status
+
+
+@nb.njit(cache=True)
 def advance(
-    dyn,
-    prop,
-    frc,
-    ids,
-    ref,
-    nbr,
-    nnb,
-    buf,
-    prims,
-    ist,
-    cp,
-    opt,
-    par,
-    acc,
-    faces,
-    prof,
-    stats,
-    diag,
-    nsteps,
-    init,
-):
+    dyn, prop, frc, ids, ref, nbr, nnb, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    stats, diag, nsteps, init,
+):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
     ``init`` rebuilds the lists and computes the forces first (needed after any change of the
@@ -522,102 +508,44 @@ def advance(
             ddy = dyn[Y, i] - ref[1, i]
             maxdisp = max(maxdisp, math.sqrt(ddx * ddx + ddy * ddy))
     if has_intruder:
-        ilist = build_intruder_list(dyn, prop, n, ist[I_X], ist[I_Y], reach, iskin)
-        ist[I_XREF] = ist[I_X]
-        ist[I_YREF] = ist[I_Y]
-        ist[I_DISP0] = maxdisp
-        stats[S_INTRUDER_REBUILDS] += 1
-    if init:
+        ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
+    # step -1 (only with init) computes the forces of the current state, nothing else
+    for step in range(-1 if init else 0, nsteps):
+        if step >= 0:
+            _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp)
+            ist[I_X] += dt * ist[I_VX]
+            ist[I_Y] += dt * ist[I_VY]
+            maxdisp = math.sqrt(disp.max())
+            if 2.0 * maxdisp > skin:
+                nbr = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk)
+                stats[S_REBUILDS] += 1
+                maxdisp = 0.0
+                if has_intruder:
+                    ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, 0.0)
+            elif has_intruder:
+                moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
+                if moved + maxdisp + ist[I_DISP0] > iskin:
+                    ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
         status = compute_forces(
-            dyn,
-            prop,
-            frc,
-            nbr,
-            nnb,
-            buf,
-            ilist,
-            prims,
-            ist,
-            n,
-            cp,
-            opt,
-            par,
-            acc,
-            faces,
-            prof,
-            worst,
-            worst_i,
-            worst_j,
-            diag,
-        )
-        if status != OK:
-            diag[D_STEP] = 0
-            diag[D_I] = ids[int(diag[D_I])] if diag[D_I] >= 0 else -1
-            if diag[D_J] >= 0:
-                diag[D_J] = ids[int(diag[D_J])]
-            return status, 0, nbr
-    for step in range(nsteps):
-        _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp)
-        ist[I_X] += dt * ist[I_VX]
-        ist[I_Y] += dt * ist[I_VY]
-        maxdisp = math.sqrt(disp.max())
-        if 2.0 * maxdisp > skin:
-            nbr = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk)
-            stats[S_REBUILDS] += 1
-            maxdisp = 0.0
-            if has_intruder:
-                ilist = build_intruder_list(dyn, prop, n, ist[I_X], ist[I_Y], reach, iskin)
-                ist[I_XREF] = ist[I_X]
-                ist[I_YREF] = ist[I_Y]
-                ist[I_DISP0] = 0.0
-                stats[S_INTRUDER_REBUILDS] += 1
-        elif has_intruder:
-            ddx = ist[I_X] - ist[I_XREF]
-            ddy = ist[I_Y] - ist[I_YREF]
-            if math.sqrt(ddx * ddx + ddy * ddy) + maxdisp + ist[I_DISP0] > iskin:
-                ilist = build_intruder_list(dyn, prop, n, ist[I_X], ist[I_Y], reach, iskin)
-                ist[I_XREF] = ist[I_X]
-                ist[I_YREF] = ist[I_Y]
-                ist[I_DISP0] = maxdisp
-                stats[S_INTRUDER_REBUILDS] += 1
-        status = compute_forces(
-            dyn,
-            prop,
-            frc,
-            nbr,
-            nnb,
-            buf,
-            ilist,
-            prims,
-            ist,
-            n,
-            cp,
-            opt,
-            par,
-            acc,
-            faces,
-            prof,
-            worst,
-            worst_i,
-            worst_j,
-            diag,
-        )
+            dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces,
+            prof, worst, worst_i, worst_j, diag,
+        )  # fmt: skip
+        if step < 0:
+            if status != OK:
+                return _fail(status, 0, diag, ids), 0, nbr
+            continue
         _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
         if status == OK:
             for c in range(nchunk):
                 if bad[c] >= 0:
-                    status = NONFINITE
-                    diag[D_I] = bad[c]
-                    diag[D_J] = -1
                     b = bad[c]
+                    status = NONFINITE
+                    diag[D_I] = b
+                    diag[D_J] = -1
                     diag[D_VALUE] = math.sqrt(dyn[VX, b] ** 2 + dyn[VY, b] ** 2)
                     break
         stats[S_STEPS] += 1
         if status != OK:
-            diag[D_STEP] = step + 1
-            diag[D_I] = ids[int(diag[D_I])] if diag[D_I] >= 0 else -1
-            if diag[D_J] >= 0:
-                diag[D_J] = ids[int(diag[D_J])]
-            return status, step + 1, nbr
+            return _fail(status, step + 1, diag, ids), step + 1, nbr
     stats[S_CAPACITY] = nbr.shape[1]
     return OK, nsteps, nbr
