@@ -4,7 +4,9 @@ Settles (or loads from the bed cache) a bed of 31,276 bidisperse disks in the 10
 places a circle intruder 3.75 cm deep and times the drag phase at 1.03 m/s on 1 and 2
 threads from the same state. Prints particle-steps per second; ``--json`` prints one line
 with ``particle_steps_per_s_1thread``, ``particle_steps_per_s_2threads``, ``grains``, ``dt``,
-``steps``, ``contacts_per_grain``, ``rebuilds_per_100_steps``.
+``steps``, ``contacts_per_grain``, ``rebuilds_per_100_steps``, and the cost of the run's
+measurements (``measurement_overhead``: forces, profiles, fields, snapshots at the default
+sampling, relative to the bare step).
 
     python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--json]
 """
@@ -15,6 +17,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,15 +26,32 @@ from graindrag.experiment import DragExperiment
 from graindrag.simulation import Simulation, available_threads
 
 
-def time_drag(sim0: Simulation, threads: int, steps: int, warmup: int) -> tuple[float, int]:
-    """Particle-steps/s of ``steps`` drag steps with ``threads`` threads, from sim0's state."""
+def time_drag(
+    sim0: Simulation,
+    threads: int,
+    steps: int,
+    warmup: int,
+    observe: Callable[[Simulation], None] | None = None,
+) -> tuple[float, int]:
+    """Particle-steps/s of ``steps`` drag steps with ``threads`` threads, from sim0's state.
+
+    ``observe(sim)`` may attach observers after the warm-up (the run's measurements).
+    """
     numerics = sim0.numerics.model_copy(update={"threads": threads})
     sim = Simulation(
-        sim0.state.copy(), dt=sim0.dt, contact=sim0.contact, gravity=sim0.gravity,
-        width=sim0.width, intruder=sim0.intruder, intruder_position=sim0.intruder_position,
-        intruder_velocity=(1.03, 0.0), numerics=Numerics.model_validate(numerics.model_dump()),
+        sim0.state.copy(),
+        dt=sim0.dt,
+        contact=sim0.contact,
+        gravity=sim0.gravity,
+        width=sim0.width,
+        intruder=sim0.intruder,
+        intruder_position=sim0.intruder_position,
+        intruder_velocity=(1.03, 0.0),
+        numerics=Numerics.model_validate(numerics.model_dump()),
     )
     sim.run(warmup)  # compiles (first time) and builds the lists
+    if observe is not None:
+        observe(sim)
     r0 = sim.rebuilds
     t0 = time.perf_counter()
     sim.run(steps)
@@ -57,12 +77,21 @@ def main(argv: list[str] | None = None) -> int:
         }
     )
     t0 = time.perf_counter()
-    sim0, bed, _ = DragExperiment(cfg).prepare()
+    exp = DragExperiment(cfg)
+    sim0, bed, _ = exp.prepare()
     prep = time.perf_counter() - t0
     rates = {}
     rebuilds = {}
     for threads in sorted({1, min(2, cores)}):
         rates[threads], rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
+
+    def measure(sim: Simulation) -> None:
+        """Attach the run's forces, profiles, fields and snapshots at the default sampling."""
+        plan = exp.plan(sim, bed, 0.0)
+        for recorder in exp.recorders(plan).values():
+            sim.attach(recorder, plan["every"], plan["start_step"])
+
+    measured, _ = time_drag(sim0, 1, args.steps, args.warmup, measure)
     z = sim0.contact_numbers()
     out = {
         "particle_steps_per_s_1thread": rates[1],
@@ -72,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
         "steps": args.steps,
         "contacts_per_grain": float(np.mean(z)),
         "rebuilds_per_100_steps": 100.0 * rebuilds[1] / args.steps,
+        "particle_steps_per_s_1thread_measuring": measured,
+        "measurement_overhead": rates[1] / measured - 1.0,
         "bed_from_cache": bool(bed.from_cache),
         "prepare_s": prep,
     }
@@ -83,8 +114,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {threads} thread(s): {rate:.3e} particle-steps/s")
         if 2 in rates:
             print(f"  speed-up on 2 threads: {rates[2] / rates[1]:.2f}x")
-        print(f"  contacts per grain {out['contacts_per_grain']:.2f}, "
-              f"rebuilds per 100 steps {out['rebuilds_per_100_steps']:.2f}")
+        print(
+            f"  contacts per grain {out['contacts_per_grain']:.2f}, "
+            f"rebuilds per 100 steps {out['rebuilds_per_100_steps']:.2f}"
+        )
     return 0
 
 

@@ -158,7 +158,7 @@ class DragExperiment:
         surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
         return sim, bed, surface
 
-    def _plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
+    def plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
         """Step counts and schedules of the drag phase, fixed when it starts."""
         cfg = self.cfg
         steps = int(math.ceil(cfg.resolved_travel() / (cfg.drag.speed * self.dt)))
@@ -181,7 +181,8 @@ class DragExperiment:
             ),
         }
 
-    def _recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
+    def recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
+        """The run's observers (forces and profiles, flow fields, snapshots) for ``plan``."""
         cfg = self.cfg
         t0 = plan["t0"]
         transient_time = cfg.resolved_transient() / cfg.drag.speed
@@ -249,8 +250,8 @@ class DragExperiment:
             sim, bed, surface = self.prepare()
             sim.take_intruder_sums()  # discard what the relaxation accumulated
             sim.set_intruder_velocity(cfg.drag.speed, 0.0)
-            plan = self._plan(sim, bed, surface)
-            recorders = self._recorders(plan)
+            plan = self.plan(sim, bed, surface)
+            recorders = self.recorders(plan)
         every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
         for recorder in recorders.values():
             sim.attach(recorder, every, origin)
