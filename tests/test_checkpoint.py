@@ -93,12 +93,15 @@ def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_pat
 
 def test_sigterm_writes_checkpoint_and_resumes(reference, env, tmp_path) -> None:
     out = tmp_path / "term.nc"
-    proc = subprocess.Popen(
-        _cmd(out), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
     ckpt = out.parent / (out.name + ".ckpt")
-    # wait until the drag is running: its first sample makes the checkpointer live
-    time.sleep(4.0)
+    proc = subprocess.Popen(
+        _cmd(out, "--checkpoint-every", "500"), env=env, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    # wait until the drag runs (its first periodic checkpoint appears), however slow start-up is
+    deadline = time.monotonic() + 300
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=600)
     if proc.returncode == 0:
