@@ -373,10 +373,8 @@ def export(
 
 def _register_study_commands() -> None:
     """``sweep``, ``report`` and ``figures`` live in :mod:`graindrag.study.cli`."""
-    try:
-        from .study.cli import register
-    except ImportError:  # the study package is optional at import time
-        return
+    from .study.cli import register
+
     register(app)
 
 

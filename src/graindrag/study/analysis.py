@@ -1,0 +1,653 @@
+"""A study as one dataset: seed averages, fits with uncertainties, the trail onset, the report.
+
+:func:`combine` reads every complete run file of a study into one :class:`xarray.Dataset`
+with dims ``(shape, speed, depth, seed)``: the summary scalars of each run (``drag_mean``,
+``drag_sem``, ``lift_top_mean``, ... ``contacts_bottom_sem``, costs), the time-averaged
+angular profiles (``profile_*`` over ``phi``), the flow fields (``field_*`` over ``field_y,
+field_x``; ~0.1 MB per run, so even the 720-run full study holds them in ~90 MB) and the
+wake density (below). A run that is missing is NaN. ``froude`` (Fr = V^2 / (g d_I)) is a
+coordinate along ``speed``.
+
+:func:`average` takes the mean over seeds and its standard error ``std(ddof=1)/sqrt(n)``
+with ``n`` the seeds present; where only one seed is present the error bar is that run's own
+block-averaged time error (stored in its file) instead of NaN.
+
+Fits (:func:`fit_along`) are weighted linear least squares with sigma = the error bar
+``X_err`` of :func:`average` (the standard error over seeds, floored by the runs' own
+time-averaging error):
+parameter errors from the covariance ``(X^T W X)^-1``, scaled up (never down) by the reduced
+chi-square where the points scatter more than their error bars allow (Birge ratio); without
+usable error bars the fit is unweighted and the covariance scaled by the residual variance.
+Models: drag = a + b V^2 per (shape, depth) (Figs. 3-5), drag = c + e D per (shape, speed)
+(Figs. 6, 7), top and bottom lift = a + b V^2 per (shape, depth) (Fig. 17, "quadratic fits").
+
+Trail onset (Sec. IV): the estimate V* = sqrt((d + d_I) g / 2) with d the mean grain
+diameter (paper: 37.5 cm/s) is set beside three measured regime changes, each the speed at
+which a quantity first falls halfway from its value at the slowest speed to its mean over the
+fastest third of the speeds (linear interpolation between grid speeds, NaN where it does not
+fall): the total contact number (Fig. 18), the fraction of contacts on the rear half
+``|phi| > pi/2`` (Fig. 14: at high V contacts only on the leading side), and the wake
+density, the mean number density in a box one intruder radius R deep behind the rear point
+(``-2R < x < -R``, ``|y| < R/2``, intruder frame) over the packed density (75th percentile
+of the window's cells that hold grains), ~1 without a trail and ~0 in the trail of Fig. 15.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..experiment import SUMMARY_SERIES
+from ..io import ENGINE, FORMAT_VERSION
+from ..physics import froude, trail_onset_speed
+from .spec import RunPoint, run_name
+from .sweep import BEDS_DIR, RUNS_DIR, SETTLE_PREFIX, read_spec
+
+__all__ = [
+    "Fit",
+    "average",
+    "combine",
+    "fit_along",
+    "fit_drag_depth",
+    "fit_drag_speed",
+    "fit_lift_speed",
+    "halfway_speed",
+    "linear_fit",
+    "report_tables",
+    "trail_onset",
+    "write_report",
+]
+
+#: Per-run scalars taken from each result file's attrs (besides the series means/errors).
+EXTRA_SCALARS = (
+    "depth_measured",
+    "surface_height",
+    "grains",
+    "steps",
+    "dt",
+    "samples_averaged",
+    "wall_s",
+    "cpu_s",
+    "drag_wall_s",
+    "particle_steps_per_s",
+    "bed_from_cache",
+    "field_samples",
+)
+SERIES_SCALARS = tuple(f"{s}_{k}" for s in SUMMARY_SERIES for k in ("mean", "sem"))
+PROFILES = ("profile_drag", "profile_lift", "profile_contacts")
+FIELDS = ("field_number_density", "field_area_fraction", "field_vx", "field_vy")
+#: Config keys that differ between the runs of one study by design.
+VARYING_CONFIG = frozenset({"intruder.shape", "drag.speed", "drag.depth", "bed.seed"})
+#: Above this many bytes of fields the combined dataset leaves them out.
+FIELD_MEMORY_LIMIT = 2e9
+#: Packed-density reference of the wake ratio: this percentile of the cells holding grains
+#: (the window may reach above the surface or past the walls, where cells are empty).
+PACKED_PERCENTILE = 75.0
+
+
+# --------------------------------------------------------------------------- combining
+def run_files(study_dir: str | Path) -> list[Path]:
+    """Result files of a study: ``study_dir/runs/*.nc`` (or ``study_dir/*.nc``), sorted."""
+    base = Path(study_dir)
+    directory = base / RUNS_DIR if (base / RUNS_DIR).is_dir() else base
+    return sorted(p for p in directory.glob("*.nc") if not p.name.startswith("."))
+
+
+def _wake_density(ds: xr.Dataset, radius: float) -> float:
+    """Mean number density behind the rear point over the packed density (module doc)."""
+    if "field_number_density" not in ds:
+        return math.nan
+    rho = ds["field_number_density"].values
+    fx, fy = ds["field_x"].values, ds["field_y"].values
+    in_x = (fx > -2.0 * radius) & (fx < -radius)
+    in_y = np.abs(fy) < 0.5 * radius
+    filled = rho[np.isfinite(rho) & (rho > 0)]
+    packed = float(np.percentile(filled, PACKED_PERCENTILE)) if filled.size else 0.0
+    if not (in_x.any() and in_y.any()) or packed <= 0.0:
+        return math.nan
+    return float(np.nanmean(rho[np.ix_(in_y, in_x)]) / packed)
+
+
+def _read_run(path: Path, fields: bool) -> dict[str, Any] | None:
+    """Attrs, time-averaged profiles, fields and wake density of one run file; None when
+    the file is not a complete result (the checks of :func:`graindrag.io.is_complete`, done
+    here on the one opening: opening a file costs more than reading what is kept)."""
+    try:
+        return _read_complete_run(path, fields)
+    except Exception:  # truncated or corrupt: h5py/h5netcdf raise OSError, KeyError, ...
+        return None
+
+
+def _read_complete_run(path: Path, fields: bool) -> dict[str, Any] | None:
+    with xr.open_dataset(path, engine=ENGINE, decode_times=False) as ds:
+        attrs = dict(ds.attrs)
+        if attrs.get("complete") != 1 or attrs.get("format_version") != FORMAT_VERSION:
+            return None
+        mask = ds["in_average"].values == 1 if "in_average" in ds else None
+        if mask is None or not mask.any():
+            mask = np.ones(ds.sizes["time"], dtype=bool)
+        rec: dict[str, Any] = {"attrs": attrs, "path": path}
+        rec["phi"] = ds["phi"].values
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rec["profiles"] = {
+                name: np.nanmean(ds[name].values[mask], axis=0) for name in PROFILES if name in ds
+            }
+        radius = 0.5 * float(attrs.get("config.intruder.diameter", math.nan))
+        rec["wake_density"] = _wake_density(ds, radius)
+        if fields and "field_x" in ds:
+            rec["field_x"] = ds["field_x"].values
+            rec["field_y"] = ds["field_y"].values
+            rec["fields"] = {name: ds[name].values for name in FIELDS if name in ds}
+    return rec
+
+
+def _config_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in attrs.items() if k.startswith("config.")}
+
+
+def _value(v: Any) -> Any:
+    return v.item() if hasattr(v, "item") and getattr(v, "size", 1) == 1 else v
+
+
+def _check_common(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """The config shared by every run; ValueError naming keys where runs disagree."""
+    common = {k: _value(v) for k, v in _config_attrs(records[0]["attrs"]).items()}
+    bad: dict[str, tuple[Any, Any, str]] = {}
+    for rec in records[1:]:
+        cfg = {k: _value(v) for k, v in _config_attrs(rec["attrs"]).items()}
+        for key in set(common) | set(cfg):
+            if key[7:] in VARYING_CONFIG:
+                continue
+            if common.get(key) != cfg.get(key) and key not in bad:
+                bad[key] = (common.get(key), cfg.get(key), rec["path"].name)
+    if bad:
+        text = "; ".join(f"{k}: {a!r} vs {b!r} ({f})" for k, (a, b, f) in sorted(bad.items()))
+        raise ValueError(
+            f"the runs of this study were made with different parameters ({text}); "
+            "put studies with different parameters in different directories"
+        )
+    return {k: v for k, v in common.items() if k[7:] not in VARYING_CONFIG}
+
+
+def _key(value: float) -> float:
+    """Grid coordinate from a float attr (rounded, so 0.618 and 0.6180000000001 agree)."""
+    return round(float(value), 9)
+
+
+def combine(study_dir: str | Path, *, fields: bool = True) -> xr.Dataset:
+    """Every run of a study on the grid ``(shape, speed, depth, seed)``, NaN where missing.
+
+    The grid is the union of the runs found and, when ``study.json`` is there, the runs the
+    study asks for; files not in that spec are left out (a note lists them in
+    ``attrs["ignored_files"]``). Variables: the summary scalars, ``profile_*(.., phi)``,
+    ``field_*(.., field_y, field_x)`` (unless ``fields=False`` or over 2 GB), ``wake_density``
+    and ``run_file`` (path, "" if missing). Attrs: the shared ``config.*`` values and
+    ``d_intruder``, ``gravity``, ``d_grain_mean``.
+    """
+    study_dir = Path(study_dir)
+    spec = read_spec(study_dir)
+    wanted: dict[str, RunPoint] | None = None
+    if spec is not None:
+        wanted = {run_name(p): p for p in spec.points()}
+    records: list[dict[str, Any]] = []
+    ignored: list[str] = []
+    for path in run_files(study_dir):
+        if wanted is not None and path.name not in wanted:
+            ignored.append(path.name)
+            continue
+        rec = _read_run(path, fields)
+        if rec is not None:
+            records.append(rec)
+    points = set()
+    for rec in records:
+        a = rec["attrs"]
+        points.add((str(a["shape"]), _key(a["speed"]), _key(a["depth"]), int(a["seed"])))
+    for p in (wanted or {}).values():
+        points.add((p.shape, _key(p.speed), _key(p.depth), int(p.seed)))
+    if not points:
+        raise ValueError(f"no runs in {study_dir} (and no study.json naming any)")
+    shapes = sorted({p[0] for p in points}, key=_shape_order)
+    speeds = sorted({p[1] for p in points})
+    depths = sorted({p[2] for p in points})
+    seeds = sorted({p[3] for p in points})
+    shape4 = (len(shapes), len(speeds), len(depths), len(seeds))
+    dims = ("shape", "speed", "depth", "seed")
+    index = {
+        "shape": {s: i for i, s in enumerate(shapes)},
+        "speed": {v: i for i, v in enumerate(speeds)},
+        "depth": {v: i for i, v in enumerate(depths)},
+        "seed": {v: i for i, v in enumerate(seeds)},
+    }
+    data = {name: np.full(shape4, np.nan) for name in (*SERIES_SCALARS, *EXTRA_SCALARS)}
+    data["wake_density"] = np.full(shape4, np.nan)
+    run_file = np.full(shape4, "", dtype=object)
+    common = _check_common(records) if records else {}
+    phi = records[0]["phi"] if records else np.zeros(0)
+    prof = {name: np.full((*shape4, phi.size), np.nan) for name in PROFILES}
+    field_arrays: dict[str, np.ndarray] = {}
+    with_fields = fields and bool(records) and "fields" in records[0]
+    if with_fields:
+        fy, fx = records[0]["field_y"], records[0]["field_x"]
+        n_bytes = 8 * len(FIELDS) * math.prod(shape4) * fy.size * fx.size
+        if n_bytes > FIELD_MEMORY_LIMIT:
+            with_fields = False
+        else:
+            field_arrays = {n: np.full((*shape4, fy.size, fx.size), np.nan) for n in FIELDS}
+    for rec in records:
+        a = rec["attrs"]
+        i = (
+            index["shape"][str(a["shape"])],
+            index["speed"][_key(a["speed"])],
+            index["depth"][_key(a["depth"])],
+            index["seed"][int(a["seed"])],
+        )
+        for name in (*SERIES_SCALARS, *EXTRA_SCALARS):
+            if name in a:
+                data[name][i] = float(a[name])
+        data["wake_density"][i] = rec["wake_density"]
+        run_file[i] = str(rec["path"])
+        for name, values in rec["profiles"].items():
+            if values.shape == phi.shape:
+                prof[name][i] = values
+        if with_fields:
+            for name, values in rec.get("fields", {}).items():
+                if name in field_arrays and values.shape == field_arrays[name].shape[-2:]:
+                    field_arrays[name][i] = values
+    ds = xr.Dataset(
+        {name: (dims, values) for name, values in data.items()},
+        coords={
+            "shape": ("shape", np.array(shapes, dtype=object)),
+            "speed": ("speed", np.array(speeds), {"units": "m s-1", "long_name": "drag speed"}),
+            "depth": ("depth", np.array(depths), {"units": "m", "long_name": "depth"}),
+            "seed": ("seed", np.array(seeds, dtype=np.int64)),
+        },
+    )
+    ds["run_file"] = (dims, run_file)
+    if phi.size:
+        ds = ds.assign_coords(phi=("phi", phi, {"units": "rad"}))
+        for name, values in prof.items():
+            ds[name] = ((*dims, "phi"), values)
+    if with_fields:
+        ds = ds.assign_coords(
+            field_y=("field_y", fy, {"units": "m"}), field_x=("field_x", fx, {"units": "m"})
+        )
+        for name, values in field_arrays.items():
+            ds[name] = ((*dims, "field_y", "field_x"), values)
+    ds.attrs.update(common)
+    ds.attrs.update(_physical_attrs(common))
+    ds.attrs["runs_present"] = len(records)
+    ds.attrs["runs_planned"] = len(points)
+    ds.attrs["ignored_files"] = ", ".join(ignored)
+    ds.attrs["study_dir"] = str(study_dir)
+    return ds.assign_coords(
+        froude=(
+            "speed",
+            [froude(v, ds.attrs["gravity"], ds.attrs["d_intruder"]) for v in speeds],
+            {"units": "1", "long_name": "Fr = V^2/(g d_I)"},
+        )
+    )
+
+
+def _shape_order(shape: str) -> tuple[int, str]:
+    order = ("circle", "half_circle", "inverted_half_circle")
+    return (order.index(shape) if shape in order else len(order), shape)
+
+
+def _physical_attrs(common: dict[str, Any]) -> dict[str, float]:
+    """g, d_I and the mean grain diameter from the shared config (paper defaults if absent)."""
+    g = float(common.get("config.container.gravity", 9.81))
+    d_i = float(common.get("config.intruder.diameter", 0.0254))
+    diam = common.get("config.grains.diameters", "[0.003, 0.0034]")
+    d = json.loads(diam) if isinstance(diam, str) else list(diam)
+    f = float(common.get("config.grains.fraction_small", 0.5))
+    small, large = sorted(float(x) for x in d)
+    return {"gravity": g, "d_intruder": d_i, "d_grain_mean": f * small + (1.0 - f) * large}
+
+
+# --------------------------------------------------------------------------- seed averages
+def _seed_mean_sem(mean: xr.DataArray, own_sem: xr.DataArray | None) -> tuple[Any, Any, Any]:
+    """Mean over seeds, its standard error, seeds present (one seed: the run's own error)."""
+    n = mean.count("seed")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        m = mean.mean("seed", skipna=True)
+        sem = mean.std("seed", ddof=1, skipna=True) / np.sqrt(n.where(n > 0))
+        if own_sem is not None:
+            single = own_sem.where(mean.notnull()).mean("seed", skipna=True)
+            sem = xr.where(n == 1, single, sem)
+    return m, sem, n
+
+
+def average(ds: xr.Dataset) -> xr.Dataset:
+    """Mean and standard error over seeds of a :func:`combine` dataset.
+
+    For each series ``X`` (drag, lift, lift_top, ..., contacts_bottom): ``X`` (mean),
+    ``X_sem`` (over seeds), ``X_sem_time`` (the runs' own time-averaging errors carried to
+    the mean, ``sqrt(sum sem_i^2)/n``) and ``X_err`` (the larger of the two: the error bar of
+    figures and the sigma of fits, since with few seeds the seed scatter alone can come out
+    far too small: two seeds agreeing by chance give a near-zero error); ``n_seeds``
+    (seeds present, of ``drag``); ``profile_*`` with ``profile_*_sem``;
+    ``field_*`` (means); ``wake_density`` with its error; other scalars as means.
+    """
+    out = xr.Dataset(coords={k: v for k, v in ds.coords.items() if "seed" not in v.dims})
+    for s in SUMMARY_SERIES:
+        m, sem, n = _seed_mean_sem(ds[f"{s}_mean"], ds[f"{s}_sem"])
+        out[s], out[f"{s}_sem"] = m, sem
+        own = ds[f"{s}_sem"].where(ds[f"{s}_mean"].notnull())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sem_time = np.sqrt((own**2).sum("seed", min_count=1)) / n.where(n > 0)
+        out[f"{s}_sem_time"] = sem_time
+        out[f"{s}_err"] = xr.where(sem.isnull() | (sem_time > sem), sem_time, sem)
+        if s == "drag":
+            out["n_seeds"] = n
+    for name in (*PROFILES, "wake_density"):
+        if name in ds:
+            m, sem, _ = _seed_mean_sem(ds[name], None)
+            out[name], out[f"{name}_sem"] = m, sem
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for name in (*FIELDS, *EXTRA_SCALARS):
+            if name in ds:
+                out[name] = ds[name].mean("seed", skipna=True)
+    out.attrs = dict(ds.attrs)
+    return out
+
+
+# --------------------------------------------------------------------------- fits
+@dataclass
+class Fit:
+    """A linear least-squares fit: parameter values, errors and covariance, chi-square."""
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    errors: np.ndarray
+    cov: np.ndarray
+    chi2: float
+    dof: int
+    weighted: bool
+
+    @property
+    def chi2_red(self) -> float:
+        return self.chi2 / self.dof if self.dof > 0 else math.nan
+
+    def __getitem__(self, name: str) -> tuple[float, float]:
+        i = self.names.index(name)
+        return float(self.values[i]), float(self.errors[i])
+
+
+def linear_fit(
+    design: np.ndarray, y: np.ndarray, sigma: np.ndarray | None, names: Sequence[str]
+) -> Fit:
+    """Least squares of ``y = design @ p`` (weighted by ``1/sigma^2`` where usable).
+
+    Errors: ``(X^T W X)^-1`` scaled by the reduced chi-square when that exceeds 1 (weighted),
+    or ``s^2 (X^T X)^-1`` with the residual variance ``s^2`` (unweighted); NaN without a
+    degree of freedom for the residual variance.
+    """
+    X = np.asarray(design, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n, p = X.shape
+    if n < p:
+        raise ValueError(f"{n} points cannot fix {p} parameters")
+    weighted = sigma is not None and bool(np.all(np.isfinite(sigma)) and np.all(sigma > 0))
+    w = 1.0 / np.asarray(sigma, dtype=float) ** 2 if weighted else np.ones(n)
+    xtwx = X.T @ (w[:, None] * X)
+    cov = np.linalg.pinv(xtwx)
+    values = cov @ (X.T @ (w * y))
+    resid = y - X @ values
+    chi2 = float(np.sum(w * resid**2))
+    dof = n - p
+    if weighted:
+        if dof > 0 and chi2 / dof > 1.0:
+            cov = cov * (chi2 / dof)
+    else:
+        cov = cov * (chi2 / dof) if dof > 0 else np.full_like(cov, np.nan)
+    errors = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return Fit(tuple(names), values, errors, cov, chi2, dof, weighted)
+
+
+Model = tuple[tuple[str, ...], Callable[[np.ndarray], np.ndarray]]
+#: ``y = a + b V^2`` (quadratic drag law, Figs. 3-5 and 17).
+QUADRATIC: Model = (("a", "b"), lambda v: np.column_stack([np.ones_like(v), v**2]))
+#: ``y = c + e D`` (hydrostatic drag, Figs. 6-7).
+LINEAR: Model = (("c", "e"), lambda d: np.column_stack([np.ones_like(d), d]))
+
+
+def fit_along(avg: xr.Dataset, var: str, along: str, model: Model) -> xr.Dataset:
+    """Fit ``var`` against coordinate ``along`` for each combination of the other grid dims.
+
+    Returns ``<param>``, ``<param>_err``, ``chi2_red``, ``n_points`` and ``weighted`` over the
+    remaining dims; NaN where fewer points than parameters are present.
+    """
+    names, features = model
+    y_all = avg[var].transpose(..., along)
+    s_all = avg[f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"].transpose(..., along)
+    x = avg[along].values
+    other = [d for d in y_all.dims if d != along]
+    shape = tuple(avg.sizes[d] for d in other)
+    res = {
+        k: np.full(shape, np.nan)
+        for k in (*names, *(f"{n}_err" for n in names), "chi2_red", "n_points", "weighted")
+    }
+    for idx in np.ndindex(*shape):
+        y = y_all.values[idx]
+        s = s_all.values[idx]
+        ok = np.isfinite(y)
+        res["n_points"][idx] = ok.sum()
+        if ok.sum() < len(names):
+            continue
+        sigma = s[ok] if np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
+        fit = linear_fit(features(x[ok]), y[ok], sigma, names)
+        for k, name in enumerate(names):
+            res[name][idx] = fit.values[k]
+            res[f"{name}_err"][idx] = fit.errors[k]
+        res["chi2_red"][idx] = fit.chi2_red
+        res["weighted"][idx] = float(fit.weighted)
+    coords = {d: avg[d] for d in other}
+    out = xr.Dataset({k: (tuple(other), v) for k, v in res.items()}, coords=coords)
+    out.attrs.update(variable=var, along=along, model=_model_text(names, along))
+    return out
+
+
+def _model_text(names: Sequence[str], along: str) -> str:
+    sym = {"speed": "V", "depth": "D"}.get(along, along)
+    return (
+        f"{names[0]} + {names[1]} {sym}^2"
+        if names == ("a", "b")
+        else f"{names[0]} + {names[1]} {sym}"
+    )
+
+
+def fit_drag_speed(avg: xr.Dataset) -> xr.Dataset:
+    """drag = a + b V^2 per (shape, depth)."""
+    return fit_along(avg, "drag", "speed", QUADRATIC)
+
+
+def fit_drag_depth(avg: xr.Dataset) -> xr.Dataset:
+    """drag = c + e D per (shape, speed)."""
+    return fit_along(avg, "drag", "depth", LINEAR)
+
+
+def fit_lift_speed(avg: xr.Dataset, part: str) -> xr.Dataset:
+    """lift_<part> = a + b V^2 per (shape, depth), ``part`` = top or bottom."""
+    if part not in ("top", "bottom"):
+        raise ValueError(f"part must be top or bottom, got {part!r}")
+    return fit_along(avg, f"lift_{part}", "speed", QUADRATIC)
+
+
+# --------------------------------------------------------------------------- trail onset
+def halfway_speed(speeds: np.ndarray, values: np.ndarray) -> float:
+    """First speed where ``values`` falls halfway from the slowest-speed value to the mean of
+    the fastest third; linear interpolation; NaN if it never falls (or < 2 points)."""
+    ok = np.isfinite(values)
+    v, y = np.asarray(speeds, float)[ok], np.asarray(values, float)[ok]
+    if v.size < 2:
+        return math.nan
+    order = np.argsort(v)
+    v, y = v[order], y[order]
+    k = max(1, int(math.ceil(v.size / 3)))
+    low, high = y[0], float(np.mean(y[-k:]))
+    if not high < low:
+        return math.nan
+    target = 0.5 * (low + high)
+    for i in range(1, v.size):
+        if y[i] <= target:
+            y0, y1 = y[i - 1], y[i]
+            return float(v[i - 1] + (y0 - target) / (y0 - y1) * (v[i] - v[i - 1]))
+    return math.nan
+
+
+def rear_contact_fraction(avg: xr.Dataset) -> xr.DataArray:
+    """Fraction of the contact number on the rear half ``|phi| > pi/2`` of the intruder."""
+    n = avg["profile_contacts"]
+    rear = n.where(np.abs(avg["phi"]) > 0.5 * np.pi).sum("phi", min_count=1)
+    return rear / n.sum("phi", min_count=1)
+
+
+def trail_onset(avg: xr.Dataset) -> xr.Dataset:
+    """Estimated and measured trail-onset speeds per (shape, depth) (see the module doc)."""
+    v = avg["speed"].values
+    estimate = trail_onset_speed(
+        avg.attrs["d_grain_mean"], avg.attrs["d_intruder"], avg.attrs["gravity"]
+    )
+    criteria = {"v_contacts": avg["contacts"]}
+    if "profile_contacts" in avg:
+        criteria["v_rear_contacts"] = rear_contact_fraction(avg)
+    if "wake_density" in avg:
+        criteria["v_wake_density"] = avg["wake_density"]
+    out = xr.Dataset(coords={"shape": avg["shape"], "depth": avg["depth"]})
+    shape = (avg.sizes["shape"], avg.sizes["depth"])
+    out["v_estimate"] = (("shape", "depth"), np.full(shape, estimate))
+    for name, da in criteria.items():
+        arr = da.transpose("shape", "depth", "speed").values
+        out[name] = (
+            ("shape", "depth"),
+            np.array(
+                [[halfway_speed(v, arr[i, j]) for j in range(shape[1])] for i in range(shape[0])]
+            ),
+        )
+    for name in out.data_vars:
+        out[name].attrs["units"] = "m s-1"
+    return out
+
+
+# --------------------------------------------------------------------------- report
+def _frame(ds: xr.Dataset, columns: Sequence[str]):
+    """A flat table (pandas DataFrame) of ``columns`` over the dataset's dims."""
+    df = ds[list(columns)].to_dataframe().reset_index()
+    return df
+
+
+def _settle_cost_per_grain(study_dir: Path) -> float:
+    """Mean core-seconds per grain of the beds this study settled (``beds/settle-*.json``):
+    CPU time where recorded, else wall time x threads.
+
+    A quick-scale bed has the full-scale height, so it settles for about as long in simulated
+    time and its cost scales with the number of grains.
+    """
+    costs = []
+    for path in sorted((study_dir / BEDS_DIR).glob(f"{SETTLE_PREFIX}*.json")):
+        try:
+            rec = json.loads(path.read_text())
+            core_s = rec["cpu_s"] if "cpu_s" in rec else rec["wall_s"] * rec["threads"]
+            costs.append(float(core_s) / float(rec["grains"]))
+        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+            continue
+    return float(np.mean(costs)) if costs else math.nan
+
+
+def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
+    """Measured cost of the study and the projected cost of the full presets (core-hours).
+
+    Throughput: drag particle-steps (grains x steps, summed over runs) per CPU second of the
+    whole runs (relaxation, measurement and file writing included, so projections to the
+    longer full-scale runs err high), where the runs recorded ``cpu_s``; otherwise the median
+    drag-phase wall-clock throughput, which a busy machine makes too low.
+    """
+    from .spec import estimated_cost, preset_spec
+
+    wall = ds["wall_s"].values
+    done = np.isfinite(wall)
+    cpu = ds["cpu_s"].values[done] if "cpu_s" in ds else np.full(int(done.sum()), np.nan)
+    particle_steps = (ds["grains"] * ds["steps"]).values[done]
+    if cpu.size and np.all(np.isfinite(cpu)):
+        throughput = float(np.sum(particle_steps) / np.sum(cpu))
+        basis = "CPU time of whole runs"
+    else:
+        rate = ds["particle_steps_per_s"].values[done]
+        throughput = float(np.median(rate)) if rate.size else math.nan
+        basis = "median drag-phase wall-clock rate"
+    settle_per_grain = _settle_cost_per_grain(Path(ds.attrs.get("study_dir", ".")))
+    row: dict[str, float | str] = {
+        "runs": float(done.sum()),
+        "wall_core_hours": float(np.nansum(wall) / 3600.0),
+        "cpu_core_hours": float(np.sum(cpu) / 3600.0) if np.isfinite(cpu).all() else math.nan,
+        "particle_steps_per_core_s": throughput,
+        "throughput_basis": basis,
+        "settle_core_s_per_grain": settle_per_grain,
+    }
+    for name in ("paper-speed", "paper-depth"):
+        spec = preset_spec(name, "full")
+        steps = sum(estimated_cost(spec.config(p)) for p in spec.points())
+        grains = float(spec.params["grains"])
+        drag_h = steps / throughput / 3600.0
+        settle_h = len(spec.seeds) * settle_per_grain * grains / 3600.0
+        row[f"{name}_runs_core_hours"] = drag_h
+        row[f"{name}_beds_core_hours"] = settle_h
+        row[f"{name}_core_hours"] = drag_h + (settle_h if math.isfinite(settle_h) else 0.0)
+    return row
+
+
+def report_tables(study_dir: str | Path) -> dict[str, Any]:
+    """Every report table of a study as pandas DataFrames, keyed by CSV stem."""
+    import pandas as pd
+
+    ds = combine(study_dir, fields=True)
+    avg = average(ds)
+    suffixes = ("", "_sem", "_sem_time", "_err")
+    series = [f"{k}{x}" for k in SUMMARY_SERIES for x in suffixes]
+    summary = _frame(avg, ["n_seeds", *series, "wake_density", "wake_density_sem"])
+    runs = _frame(ds, [*SERIES_SCALARS, *EXTRA_SCALARS, "wake_density", "run_file"])
+    onset = trail_onset(avg)
+    tables: dict[str, Any] = {
+        "summary": summary,
+        "runs": runs,
+        "fit_drag_vs_speed": _frame(
+            fit_drag_speed(avg), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
+        ),
+        "fit_drag_vs_depth": _frame(
+            fit_drag_depth(avg), ["c", "c_err", "e", "e_err", "chi2_red", "n_points"]
+        ),
+        "fit_lift_top_vs_speed": _frame(
+            fit_lift_speed(avg, "top"), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
+        ),
+        "fit_lift_bottom_vs_speed": _frame(
+            fit_lift_speed(avg, "bottom"), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
+        ),
+        "trail_onset": _frame(onset, list(onset.data_vars)),
+        "cost": pd.DataFrame([cost_table(ds)]),
+    }
+    return tables
+
+
+def write_report(study_dir: str | Path, tables: dict[str, Any] | None = None) -> list[Path]:
+    """Write every table as ``STUDY_DIR/report/<name>.csv``; returns the paths."""
+    tables = tables if tables is not None else report_tables(study_dir)
+    out = Path(study_dir) / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, df in tables.items():
+        path = out / f"{name}.csv"
+        df.to_csv(path, index=False, float_format="%.6g")
+        paths.append(path)
+    return paths

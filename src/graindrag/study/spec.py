@@ -1,0 +1,403 @@
+"""What a study is: a grid of runs (or an explicit list) plus the parameters every run shares.
+
+A study is ``shapes x speeds x depths x seeds`` (the grid) and/or an explicit list of runs,
+each run being one :func:`graindrag.run` whose config is the shared parameters plus its
+shape, speed, depth and seed. Every run has a deterministic file name from those four values,
+``<shape>-V<cm/s>-D<cm>-s<seed>.nc`` (the default name of ``graindrag run``), so a study that
+is started again finds what it already did.
+
+TOML format of ``graindrag sweep STUDY.toml`` (every key optional; values may carry units)::
+
+    name = "speed-scan"            # default: the file's stem (or the preset's name)
+    preset = "paper-speed"         # start from a preset (paper-speed, paper-depth) ...
+    scale = "quick"                # ... at this scale (full, quick); default full
+    shapes = ["circle", "half_circle", "inverted_half_circle"]
+    speeds = ["10.3 cm/s", "103 cm/s", "2.06 m/s"]
+    depths = ["3.75 cm", "7.5 cm"]
+    seeds = 5                      # a count (seeds 0..4) or a list: [0, 3, 7]
+
+    [run]                          # shared by every run: the flags of `graindrag run` ...
+    grains = 31276
+    width = "100 cm"
+    travel = "81 cm"
+    threads = 1                    # per worker (the default in a study)
+    "contact.mu_intruder" = 0.27   # ... and any section.name key of RunConfig,
+
+    [run.measure]                  # or a table per config section
+    snapshots = 4
+
+    [[runs]]                       # explicit runs, added to the grid (if any)
+    shape = "circle"
+    speed = "309 cm/s"
+    depth = "15 cm"
+    seed = 0
+
+Keys given on the command line (``--speeds``, ``--grains`` ...) replace the file's, which
+replace the preset's. Threads default to 1 per run: a study gets its parallelism from Dask
+workers, one run each.
+
+Presets (:func:`preset_spec`) reproduce the paper's designs: ``paper-speed`` (Figs. 2-5, 8-10,
+13-20: 16 speeds, 10.3 cm/s and 20.6 k cm/s for k = 1..15, at D = 3.75, 7.5 and 15 cm; 31,276
+grains in the 1 m box, a bed ~30 cm high) and ``paper-depth`` (Figs. 6, 7, 11, 12, 21-25: 10
+depths 3.75-37.5 cm at 61.8, 164.8 and 247.2 cm/s, i.e. 20.6 k cm/s for k = 3, 8, 12, which
+the captions round to 61.8 (61.7), 165 (168) and 247; 46,900 grains, ~45 cm high), three
+shapes and five seeds each, the paper's travel of 270 d_small. The ``quick`` scale
+(:data:`QUICK`) keeps the grains, contact law and intruder but cuts the box to 25 cm wide
+(grains scaled with the width, so the bed keeps the paper's height and every depth fits),
+the travel, the grid and the seeds.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ..config import Length, RunConfig, Shape, Speed
+
+__all__ = [
+    "PRESETS",
+    "QUICK",
+    "RunPoint",
+    "StudySpec",
+    "build_spec",
+    "load_study_file",
+    "parse_list",
+    "preset_spec",
+    "run_name",
+]
+
+CM = 0.01
+SHAPES3: tuple[str, ...] = ("circle", "half_circle", "inverted_half_circle")
+#: The paper's 16 drag speeds (m/s): 10.3 cm/s and 20.6 k cm/s, k = 1..15 (Sec. II).
+PAPER_SPEEDS: tuple[float, ...] = (0.103, *(round(0.206 * k, 6) for k in range(1, 16)))
+#: Depths of the speed study (Figs. 3-5, 8-10, 17, 18, 20).
+PAPER_SPEED_DEPTHS: tuple[float, ...] = (0.0375, 0.075, 0.15)
+#: The 10 depths of the depth study, 3.75-37.5 cm (Sec. II).
+PAPER_DEPTHS: tuple[float, ...] = tuple(round(0.0375 * k, 6) for k in range(1, 11))
+#: Speeds of the depth study (Figs. 6, 7, 11, 12, 21-25): 20.6 k cm/s for k = 3, 8, 12.
+PAPER_DEPTH_SPEEDS: tuple[float, ...] = (0.618, 1.648, 2.472)
+PAPER_SEEDS: tuple[int, ...] = (0, 1, 2, 3, 4)
+STUDY_KEYS = ("name", "preset", "scale", "shapes", "speeds", "depths", "seeds", "run", "runs")
+
+
+class SpecError(ValueError):
+    """A study description that cannot be used (bad key, bad value, clashing run names)."""
+
+
+class RunPoint(BaseModel):
+    """One run of a study: the four values that vary between runs."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    shape: Shape
+    speed: Speed = Field(gt=0.0)
+    depth: Length = Field(gt=0.0)
+    seed: int = Field(ge=0)
+
+
+def run_name(point: RunPoint) -> str:
+    """``<shape>-V<cm/s>-D<cm>-s<seed>.nc``, the same name ``graindrag run`` gives by default."""
+    return f"{point.shape}-V{point.speed * 100:g}-D{point.depth * 100:g}-s{point.seed}.nc"
+
+
+def _unique(values: Iterable[Any]) -> list[Any]:
+    """Values in first-seen order without repeats."""
+    out: list[Any] = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    return out
+
+
+class StudySpec(BaseModel):
+    """A study: the grid (shapes x speeds x depths x seeds), explicit runs, shared parameters.
+
+    ``params`` holds the shared run parameters with the names of ``graindrag run``'s flags
+    (``grains``, ``width``, ``travel``, ``threads`` ...) or dotted ``section.name`` keys;
+    ``threads`` defaults to 1. ``preset``/``scale`` only record where the spec came from.
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    name: str = "study"
+    shapes: list[Shape] = ["circle"]
+    speeds: list[Speed] = []
+    depths: list[Length] = []
+    seeds: list[int] = [0]
+    runs: list[RunPoint] = []
+    params: dict[str, Any] = {}
+    preset: str | None = None
+    scale: Literal["full", "quick"] | None = None
+
+    @field_validator("seeds", mode="before")
+    @classmethod
+    def _seed_count(cls, value: Any) -> Any:
+        """``seeds = 5`` means seeds 0..4."""
+        if isinstance(value, int) and not isinstance(value, bool):
+            if value < 1:
+                raise ValueError(f"a seed count must be >= 1, got {value}")
+            return list(range(value))
+        return value
+
+    @field_validator("speeds", "depths")
+    @classmethod
+    def _positive(cls, values: list[float]) -> list[float]:
+        for v in values:
+            if not v > 0.0:
+                raise ValueError(f"speeds and depths must be > 0, got {v}")
+        return _unique(values)
+
+    @field_validator("shapes")
+    @classmethod
+    def _shapes(cls, values: list[str]) -> list[str]:
+        return _unique(values)
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, values: list[int]) -> list[int]:
+        if any(s < 0 for s in values):
+            raise ValueError(f"seeds must be >= 0, got {values}")
+        return _unique(values)
+
+    @model_validator(mode="after")
+    def _distinct_names(self) -> StudySpec:
+        seen: dict[str, RunPoint] = {}
+        for p in self.points():
+            name = run_name(p)
+            if name in seen and seen[name] != p:
+                raise ValueError(
+                    f"runs {seen[name]} and {p} would share the file name {name}; "
+                    "use speeds/depths that differ in the first 6 significant digits"
+                )
+            seen[name] = p
+        return self
+
+    def points(self) -> list[RunPoint]:
+        """Every run: the grid (shape, depth, seed, speed order) then the explicit runs."""
+        grid = [
+            RunPoint(shape=sh, speed=v, depth=d, seed=s)
+            for sh, d, s, v in itertools.product(self.shapes, self.depths, self.seeds, self.speeds)
+        ]
+        return _unique([*grid, *self.runs])
+
+    def run_params(self) -> dict[str, Any]:
+        """Shared flat parameters with the study default ``threads = 1``."""
+        return {"threads": 1, **self.params}
+
+    def config(self, point: RunPoint) -> RunConfig:
+        """The full, validated config of one run (``InputError`` on a bad parameter)."""
+        from ..cli import build_config  # late: graindrag.cli imports this package's cli
+
+        flat = {
+            **self.run_params(),
+            "shape": point.shape,
+            "speed": point.speed,
+            "depth": point.depth,
+            "seed": point.seed,
+        }
+        return build_config(flat, f"the study {self.name!r} ({run_name(point)})")
+
+    def check(self) -> list[RunConfig]:
+        """Validate every run's config now (before any work starts); returns them."""
+        points = self.points()
+        if not points:
+            raise SpecError(
+                f"study {self.name!r} has no runs: give speeds and depths (the grid) or runs"
+            )
+        return [self.config(p) for p in points]
+
+
+# --------------------------------------------------------------------------- presets
+@dataclass(frozen=True)
+class Scale:
+    """How a preset is cut down: shared run parameters and the grid that remains."""
+
+    params: dict[str, Any]
+    speeds: tuple[float, ...]
+    depths: tuple[float, ...]
+    seeds: tuple[int, ...]
+
+
+#: Box width of the quick scale (m): a quarter of the paper's 1 m.
+QUICK_WIDTH = 0.25
+#: Travel of the quick scale (m): 16 cm (~6 d_I, 53 d_small; the paper drags 270 d_small),
+#: the first half (3.1 d_I) excluded from averages, ending 3.9 cm before the far wall.
+QUICK_TRAVEL = 0.16
+
+#: The quick scale of each preset (see the module docstring; timings in docs/reproduction.md).
+QUICK: dict[str, Scale] = {
+    "paper-speed": Scale(
+        # 31,276 grains per metre of width keeps the paper's ~30 cm bed height
+        params={"grains": round(31276 * QUICK_WIDTH), "width": QUICK_WIDTH, "travel": QUICK_TRAVEL},
+        # 8 of the 16 speeds: those of Figs. 13-14 (10.3, 41.2, ..., 309 cm/s)
+        speeds=(0.103, 0.412, 0.824, 1.236, 1.648, 2.266, 2.678, 3.09),
+        depths=PAPER_SPEED_DEPTHS,
+        seeds=(0, 1),
+    ),
+    "paper-depth": Scale(
+        params={"grains": round(46900 * QUICK_WIDTH), "width": QUICK_WIDTH, "travel": QUICK_TRAVEL},
+        speeds=PAPER_DEPTH_SPEEDS,
+        depths=(0.0375, 0.075, 0.15, 0.225, 0.30, 0.375),
+        seeds=(0, 1),
+    ),
+}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper-speed": {
+        "shapes": list(SHAPES3),
+        "speeds": list(PAPER_SPEEDS),
+        "depths": list(PAPER_SPEED_DEPTHS),
+        "seeds": list(PAPER_SEEDS),
+        "params": {"grains": 31276},
+    },
+    "paper-depth": {
+        "shapes": list(SHAPES3),
+        "speeds": list(PAPER_DEPTH_SPEEDS),
+        "depths": list(PAPER_DEPTHS),
+        "seeds": list(PAPER_SEEDS),
+        "params": {"grains": 46900},
+    },
+}
+
+
+def preset_spec(name: str, scale: str = "full") -> StudySpec:
+    """The preset ``name`` (``paper-speed``, ``paper-depth``) at ``scale`` (full, quick)."""
+    if name not in PRESETS:
+        raise SpecError(f"unknown preset {name!r}{_suggest(name, list(PRESETS))}")
+    if scale not in ("full", "quick"):
+        raise SpecError(f"unknown scale {scale!r}: use full or quick")
+    data = json.loads(json.dumps(PRESETS[name]))  # a deep copy
+    if scale == "quick":
+        q = QUICK[name]
+        data.update(speeds=list(q.speeds), depths=list(q.depths), seeds=list(q.seeds))
+        data["params"].update(q.params)
+    suffix = "" if scale == "full" else f"-{scale}"
+    return StudySpec(name=f"{name}{suffix}", preset=name, scale=scale, **data)
+
+
+# --------------------------------------------------------------------------- building a spec
+def _suggest(name: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(name, options, n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _flatten_params(table: dict[str, Any], origin: str) -> dict[str, Any]:
+    """``[run]`` with nested section tables -> flat names and dotted keys."""
+    flat: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            for sub, v in value.items():
+                if isinstance(v, dict):
+                    raise SpecError(f"{origin}: [run.{key}.{sub}] nests too deep")
+                flat[f"{key}.{sub}"] = v
+        else:
+            flat[key] = value
+    return flat
+
+
+def load_study_file(path: Path) -> dict[str, Any]:
+    """The raw keys of a study TOML file (checked names; values validated later)."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SpecError(f"study file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"study file {path} is not valid TOML: {exc}") from None
+    for key in data:
+        if key not in STUDY_KEYS:
+            raise SpecError(f"unknown key {key!r} in {path}{_suggest(key, list(STUDY_KEYS))}")
+    if "run" in data:
+        if not isinstance(data["run"], dict):
+            raise SpecError(f"{path}: 'run' must be a table of run parameters")
+        data["params"] = _flatten_params(data.pop("run"), str(path))
+    data.setdefault("name", Path(path).stem)
+    return data
+
+
+def parse_list(text: str | None) -> list[str] | None:
+    """Comma-separated CLI values (``"10.3 cm/s, 1 m/s"``) as stripped strings."""
+    if text is None:
+        return None
+    items = [t.strip() for t in text.split(",")]
+    if not all(items):
+        raise SpecError(f"empty item in the list {text!r}")
+    return items
+
+
+def parse_seeds(text: str | None) -> list[int] | None:
+    """``"0,1,2"`` or inclusive ranges ``"0-4"`` (mixable: ``"0-2,7"``)."""
+    items = parse_list(text)
+    if items is None:
+        return None
+    seeds: list[int] = []
+    for item in items:
+        try:
+            if "-" in item:
+                lo, hi = (int(v) for v in item.split("-", 1))
+                if hi < lo:
+                    raise ValueError
+                seeds.extend(range(lo, hi + 1))
+            else:
+                seeds.append(int(item))
+        except ValueError:
+            raise SpecError(f"cannot read {item!r} as a seed or a range like 0-4") from None
+    return seeds
+
+
+def build_spec(
+    *,
+    study_file: Path | None = None,
+    preset: str | None = None,
+    scale: str | None = None,
+    grid: dict[str, Any] | None = None,
+    params: dict[str, Any] | None = None,
+    base: StudySpec | None = None,
+) -> StudySpec:
+    """Merge base or preset <- study file <- command line (later wins) into a validated spec.
+
+    ``grid`` may hold ``shapes``, ``speeds``, ``depths``, ``seeds``, ``name`` (None = not
+    given); ``params`` run parameters (flat names or dotted keys; None values ignored);
+    ``base`` a spec to start from when no preset is named (the one a study directory records).
+    """
+    data: dict[str, Any] = base.model_dump() if base is not None else {}
+    file_data = load_study_file(study_file) if study_file is not None else {}
+    preset = preset or file_data.pop("preset", None)
+    file_scale = file_data.pop("scale", None)
+    scale = scale or file_scale
+    if preset is not None:
+        data = preset_spec(preset, scale or "full").model_dump()
+    elif scale not in (None, "full") and base is None:
+        raise SpecError(f"--scale {scale} applies to a preset; give --preset or 'preset ='")
+    shared = dict(data.get("params", {}))
+    shared.update(file_data.pop("params", {}))
+    data.update(file_data)
+    data.update({k: v for k, v in (grid or {}).items() if v is not None})
+    shared.update({k: v for k, v in (params or {}).items() if v is not None})
+    data["params"] = shared
+    try:
+        return StudySpec.model_validate(data)
+    except ValidationError as exc:
+        lines = []
+        for e in exc.errors():
+            loc = ".".join(str(p) for p in e["loc"])
+            msg = e["msg"].removeprefix("Value error, ")
+            lines.append(f"{loc}: {msg}" if loc else msg)
+        raise SpecError("; ".join(lines)) from None
+
+
+def estimated_cost(cfg: RunConfig) -> float:
+    """Particle-steps of the drag phase, ``grains * travel / (V dt)``: weights for scheduling
+    (longest first) and for the progress bar's ETA."""
+    from ..experiment import drag_dt
+
+    steps = math.ceil(cfg.resolved_travel() / (cfg.drag.speed * drag_dt(cfg)))
+    return float(cfg.bed.grains) * steps

@@ -1,0 +1,458 @@
+"""Execute a study on Dask distributed: one task per run, one result file per task.
+
+Layout of a study directory ``OUT``::
+
+    OUT/study.json        the spec of the last sweep (``graindrag sweep --out OUT`` resumes it)
+    OUT/runs/*.nc         one result file per run, named by :func:`~.spec.run_name`
+    OUT/beds/             the settled-bed cache shared by all workers (``bed-<key>.npz``)
+
+Scheduling: by default a ``LocalCluster`` with one single-threaded worker process per core
+(each run is given ``threads = 1``); ``scheduler="tcp://HOST:PORT"`` connects to an existing
+scheduler instead (dask-jobqueue, Kubernetes ...), in which case ``OUT`` must be on a file
+system every worker sees. Runs are grouped by the bed they need (every parameter that shapes
+the settled bed: grains, seed, box, contact law, numerics; with the default
+``bed.insertion = "carve"`` one bed per seed serves every shape, depth and speed): one
+settling task per bed goes first and the runs of that bed depend on it, so each bed is settled
+once and never by two workers at the same time. Runs are then started longest first (the
+estimated particle-steps, :func:`~.spec.estimated_cost`), which keeps the workers busy to the
+end.
+
+Restarting: a run whose file is complete (:func:`graindrag.io.is_complete`) and whose stored
+config equals the one the study asks for is skipped; a missing, truncated, corrupt or stale
+file is redone (and overwritten atomically, so the old file stays readable until the new one
+is on disk). Each task writes its own file as soon as it finishes, so Ctrl-C or a lost machine
+loses only the runs in flight. A worker that dies mid-run has its task rescheduled by Dask on
+another worker (up to ``distributed.scheduler.allowed-failures`` times, default 3); a task
+that raises an unexpected exception is retried ``retries`` times. A run that fails for a
+reason retrying cannot cure (the depth does not fit the bed, a blow-up, a bad parameter) is
+reported and not retried.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..config import RunConfig, flatten_for_attrs
+from ..io import ENGINE, is_complete, write_result
+from .spec import RunPoint, StudySpec, estimated_cost, run_name
+
+__all__ = [
+    "RunTask",
+    "SweepSummary",
+    "bed_group",
+    "config_mismatch",
+    "plan",
+    "run_done",
+    "run_task",
+    "settle_task",
+    "sweep",
+]
+
+RUNS_DIR = "runs"
+BEDS_DIR = "beds"
+SPEC_FILE = "study.json"
+SETTLE_PREFIX = "settle-"
+#: Retries of a task that raised (a worker that dies is rescheduled independently of this).
+DEFAULT_RETRIES = 2
+#: Keys whose stored and requested values may differ without making a run stale.
+IGNORED_CONFIG_KEYS: frozenset[str] = frozenset()
+
+
+@dataclass
+class RunTask:
+    """One planned run: its point in the grid, full config, result path and cost weight."""
+
+    point: RunPoint
+    config: RunConfig
+    path: Path
+    cost: float
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep did; ``as_json()`` is the one line ``graindrag sweep --json`` prints."""
+
+    runs_total: int
+    runs_done_now: int
+    runs_skipped: int
+    out: Path
+    failed: dict[str, str] = field(default_factory=dict)
+    wall_s: float = 0.0
+    dashboard: str | None = None
+
+    def as_json(self) -> str:
+        return json.dumps(
+            {
+                "runs_total": self.runs_total,
+                "runs_done_now": self.runs_done_now,
+                "runs_skipped": self.runs_skipped,
+                "out": str(self.out),
+            }
+        )
+
+
+# --------------------------------------------------------------------------- planning
+def _scalar(value: Any) -> Any:
+    """A NetCDF attr as a plain Python value (numpy scalars and 1-element arrays unwrapped)."""
+    if hasattr(value, "item") and getattr(value, "size", 1) == 1:
+        return value.item()
+    return value
+
+
+def _same_value(stored: Any, wanted: Any) -> bool:
+    """Equality of an attr read back from NetCDF and the freshly flattened config value."""
+    stored = _scalar(stored)
+    if isinstance(wanted, float) or isinstance(stored, float):
+        try:
+            return math.isclose(float(stored), float(wanted), rel_tol=1e-12, abs_tol=0.0)
+        except (TypeError, ValueError):
+            return False
+    return stored == wanted
+
+
+def config_mismatch(path: Path, cfg: RunConfig) -> str | None:
+    """Why the ``config.*`` attrs of result file ``path`` are not ``cfg`` (None: they are).
+
+    Never raises: a file that cannot be opened gives the reason as text.
+    """
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path, engine=ENGINE, decode_times=False) as ds:
+            stored = {k[7:]: _scalar(v) for k, v in ds.attrs.items() if k.startswith("config.")}
+    except Exception as exc:
+        return f"cannot be read ({type(exc).__name__}: {exc})"
+    wanted = flatten_for_attrs(cfg)
+    for key in sorted((set(stored) | set(wanted)) - IGNORED_CONFIG_KEYS):
+        if key not in stored:
+            return f"made without config.{key}"
+        if key not in wanted:
+            return f"has config.{key}, which this graindrag does not know"
+        if not _same_value(stored[key], wanted[key]):
+            return f"config.{key} is {stored[key]!r}, the study asks for {wanted[key]!r}"
+    return None
+
+
+def stored_config_matches(path: Path, cfg: RunConfig) -> bool:
+    """Whether the ``config.*`` attrs of result file ``path`` equal ``cfg``; never raises."""
+    return config_mismatch(path, cfg) is None
+
+
+def run_done(path: Path, cfg: RunConfig) -> bool:
+    """A complete result file of exactly this run's config is already at ``path``."""
+    return is_complete(path) and stored_config_matches(path, cfg)
+
+
+def redo_reason(path: Path, cfg: RunConfig) -> str | None:
+    """Why an existing file at ``path`` is redone (None: missing, or done)."""
+    if not path.exists():
+        return None
+    if not is_complete(path):
+        return "incomplete or corrupt"
+    return config_mismatch(path, cfg)
+
+
+def plan(spec: StudySpec, out: Path) -> list[RunTask]:
+    """Every run of ``spec`` with its config and result path under ``out/runs``."""
+    runs = Path(out) / RUNS_DIR
+    configs = spec.check()
+    return [
+        RunTask(point=p, config=cfg, path=runs / run_name(p), cost=estimated_cost(cfg))
+        for p, cfg in zip(spec.points(), configs, strict=True)
+    ]
+
+
+def bed_group(cfg: RunConfig) -> str:
+    """A key shared by runs that need the same intruder-free settled bed.
+
+    Built from every section except drag, intruder and measure, which never shape the bed;
+    it may split runs that do share a bed (then the second settling task finds the bed in the
+    cache), never merge runs that do not.
+    """
+    data = cfg.model_dump(exclude={"drag", "intruder", "measure"})
+    text = json.dumps(data, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _short_hash(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _token(cfg: RunConfig, path: Path) -> str:
+    """Dask key part of a run: the same run into the same file gets the same key, so two
+    clients of one scheduler share it instead of computing it twice."""
+    return _short_hash(json.dumps([cfg.model_dump(), str(path)], sort_keys=True, default=str))
+
+
+# --------------------------------------------------------------------------- worker tasks
+def settle_task(cfg_data: dict[str, Any], cache: str) -> str:
+    """Settle (or find in the cache) the intruder-free bed of a run; returns its key.
+
+    A bed actually settled here leaves ``settle-<key>.json`` (grains, settling steps, wall and
+    CPU time) beside it in the cache, from which the report projects the cost of larger studies.
+    """
+    from ..bed import settled_bed
+    from ..simulation import resolve_threads
+
+    cfg = RunConfig.model_validate(cfg_data)
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    bed = settled_bed(cfg, cache=cache)
+    if not bed.from_cache:
+        record = {
+            "key": bed.key,
+            "grains": int(bed.state.n),
+            "settle_time": bed.settle_time,
+            "settle_steps": bed.settle_steps,
+            "wall_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - cpu0,
+            "threads": resolve_threads(cfg.numerics.threads),
+        }
+        path = Path(cache) / f"{SETTLE_PREFIX}{bed.key}.json"
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
+        tmp.write_text(json.dumps(record) + "\n")
+        os.replace(tmp, path)
+    return bed.key
+
+
+def run_task(
+    cfg_data: dict[str, Any], path: str, cache: str, bed_key: str | None = None
+) -> dict[str, Any]:
+    """Run one experiment on a worker and write its result file; returns a small record.
+
+    ``status`` is ``done`` (also when an earlier attempt of this task wrote the file before
+    its worker died) or ``failed`` with ``error`` for failures retrying cannot cure.
+    ``bed_key`` only orders the task after its settling task.
+    """
+    from ..bed import BedError
+    from ..experiment import DragExperiment
+    from ..simulation import SimulationBlowup
+
+    del bed_key
+    cfg = RunConfig.model_validate(cfg_data)
+    out = Path(path)
+    record: dict[str, Any] = {"path": str(out), "worker_pid": os.getpid()}
+    if run_done(out, cfg):
+        return {**record, "status": "done", "reused": True}
+    cpu0 = time.process_time()
+    try:
+        result = DragExperiment(cfg, cache=cache).run()
+    except (BedError, SimulationBlowup, ValueError) as exc:
+        return {**record, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+    # CPU seconds of the whole run (a busy machine stretches wall_s, not this): the report
+    # projects the cost of larger studies from it
+    result.dataset.attrs["cpu_s"] = time.process_time() - cpu0
+    result.dataset.attrs["output"] = str(out)
+    write_result(result.dataset, out)
+    s = {**result.summary, "cpu_s": result.dataset.attrs["cpu_s"]}
+    keep = (
+        "drag_mean",
+        "lift_mean",
+        "contacts_mean",
+        "cpu_s",
+        "wall_s",
+        "drag_wall_s",
+        "particle_steps_per_s",
+        "bed_from_cache",
+    )
+    return {**record, "status": "done", "reused": False, **{k: s[k] for k in keep}}
+
+
+# --------------------------------------------------------------------------- the sweep
+def _dashboard_text(client: Any) -> str | None:
+    """The dashboard address, or why there is none."""
+    link = getattr(client, "dashboard_link", None)
+    if importlib.util.find_spec("bokeh") is None:
+        return None if link is None else f"{link} (needs bokeh: pip install bokeh)"
+    return link
+
+
+def _open_client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+    """(client, cluster): a LocalCluster of single-threaded processes, or a remote scheduler."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        return Client(scheduler), None
+    from ..simulation import available_threads
+
+    n = workers or max(1, min(available_threads(), os.cpu_count() or 1))
+    # without bokeh there is no dashboard, but the scheduler's HTTP server still binds a port:
+    # a free one then, so a second study on the same machine does not warn about 8787
+    dashboard = ":8787" if importlib.util.find_spec("bokeh") is not None else ":0"
+    cluster = LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard
+    )
+    return Client(cluster), cluster
+
+
+def write_spec(spec: StudySpec, out: Path) -> Path:
+    """Record the spec in ``out/study.json`` (atomically) so ``--out OUT`` alone resumes it."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / SPEC_FILE
+    tmp = out / f".{SPEC_FILE}.{os.getpid()}.partial"
+    tmp.write_text(spec.model_dump_json(indent=2) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_spec(out: Path) -> StudySpec | None:
+    """The spec recorded in ``out/study.json``, if any."""
+    path = Path(out) / SPEC_FILE
+    if not path.is_file():
+        return None
+    return StudySpec.model_validate_json(path.read_text())
+
+
+Reporter = Callable[[str], None]
+
+
+def sweep(
+    spec: StudySpec,
+    out: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client: Any = None,
+    cache: str | os.PathLike[str] | None = None,
+    retries: int = DEFAULT_RETRIES,
+    progress: bool = False,
+    report: Reporter | None = None,
+    runner: Callable[..., dict[str, Any]] = run_task,
+) -> SweepSummary:
+    """Run every run of ``spec`` not yet done into ``out``; returns what was done.
+
+    ``client`` (a ``distributed.Client``) is used as is; otherwise one is opened on
+    ``scheduler`` or on a new LocalCluster of ``workers`` processes (default: the cores) and
+    closed at the end. ``cache`` defaults to ``out/beds``. ``progress`` draws a rich progress
+    bar on stderr; ``report`` receives one-line notes (dashboard link, failures). ``runner``
+    replaces :func:`run_task` (same signature), e.g. to inject faults in tests.
+    """
+    t0 = time.perf_counter()
+    note = report or (lambda text: None)
+    out = Path(out).resolve()
+    tasks = plan(spec, out)
+    write_spec(spec, out)
+    cache_path = str(Path(cache).resolve() if cache is not None else out / BEDS_DIR)
+    todo = []
+    for t in tasks:
+        if run_done(t.path, t.config):
+            continue
+        todo.append(t)
+        reason = redo_reason(t.path, t.config)
+        if reason:
+            note(f"redoing {t.name}: {reason}")
+    summary = SweepSummary(
+        runs_total=len(tasks), runs_done_now=0, runs_skipped=len(tasks) - len(todo), out=out
+    )
+    if not todo:
+        summary.wall_s = time.perf_counter() - t0
+        return summary
+    todo.sort(key=lambda t: -t.cost)  # longest first
+    from distributed import as_completed
+
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = _open_client(workers, scheduler)
+    futures: dict[Any, RunTask] = {}
+    try:
+        summary.dashboard = _dashboard_text(client)
+        if summary.dashboard:
+            note(f"dashboard: {summary.dashboard}")
+        beds: dict[str, Any] = {}
+        top = len(todo) + 1
+        for task in todo:
+            group = bed_group(task.config)
+            if group not in beds:
+                beds[group] = client.submit(
+                    settle_task,
+                    task.config.model_dump(),
+                    cache_path,
+                    key=f"graindrag-bed-{group}-{_short_hash(cache_path)}",
+                    priority=top + 1,
+                    retries=retries,
+                    pure=False,
+                )
+        for rank, task in enumerate(todo):
+            fut = client.submit(
+                runner,
+                task.config.model_dump(),
+                str(task.path),
+                cache_path,
+                beds[bed_group(task.config)],
+                key=f"graindrag-run-{task.path.stem}-{_token(task.config, task.path)}",
+                priority=top - rank,
+                retries=retries,
+                pure=False,
+            )
+            futures[fut] = task
+        _collect(as_completed(futures), futures, summary, progress, note)
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    summary.wall_s = time.perf_counter() - t0
+    return summary
+
+
+def _collect(
+    completed: Any,
+    futures: dict[Any, RunTask],
+    summary: SweepSummary,
+    progress: bool,
+    note: Reporter,
+) -> None:
+    """Wait for every run, counting done/failed, with a cost-weighted progress bar."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    n = len(futures)
+    total_cost = sum(t.cost for t in futures.values())
+    bar = Progress(
+        TextColumn("runs {task.fields[done]}/" + str(n)),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        disable=not progress,
+    )
+    with bar:
+        tid = bar.add_task("sweep", total=total_cost, done="0")
+        for finished, fut in enumerate(completed, start=1):
+            task = futures[fut]
+            try:
+                record = fut.result()
+            except Exception as exc:  # KilledWorker after too many deaths, retries spent
+                record = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            if record.get("status") == "done":
+                summary.runs_done_now += 1
+            else:
+                summary.failed[task.name] = str(record.get("error"))
+                note(f"run {task.name} failed: {record.get('error')}")
+            bar.update(tid, advance=task.cost, done=str(finished))
+            fut.release()

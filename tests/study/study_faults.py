@@ -1,0 +1,24 @@
+"""A run task that kills its own worker process on its first attempt (shipped by value).
+
+The marker file makes the kill happen once: the rescheduled attempt finds it and runs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from graindrag.study.sweep import run_task
+
+
+def die_once(cfg_data: dict[str, Any], path: str, cache: str, bed_key: str | None = None):
+    """``os._exit`` (a hard kill: no cleanup, no reply to the scheduler) the first time."""
+    marker = Path(path).parent.parent / "killed-once"
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return run_task(cfg_data, path, cache, bed_key)
+    os.write(fd, f"{os.getpid()} {Path(path).name}\n".encode())
+    os.close(fd)
+    os._exit(1)

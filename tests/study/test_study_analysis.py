@@ -1,0 +1,216 @@
+"""Study analysis: fits recover known coefficients, seed averages, the regime criterion,
+combining a real tiny study and writing the report."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from graindrag.study import analysis as an
+
+pytest.importorskip("distributed")
+
+
+def _quadratic_data(rng, a=0.4, b=1.7, n=16, noise=0.02):
+    v = np.linspace(0.1, 3.1, n)
+    sigma = noise * (1.0 + v)  # heteroscedastic, like drag error bars
+    y = a + b * v**2 + sigma * rng.standard_normal(n)
+    return v, y, sigma
+
+
+def test_weighted_fit_recovers_coefficients_within_3_sigma() -> None:
+    rng = np.random.default_rng(4)
+    hits = 0
+    trials = 200
+    for _ in range(trials):
+        v, y, sigma = _quadratic_data(rng)
+        fit = an.linear_fit(an.QUADRATIC[1](v), y, sigma, an.QUADRATIC[0])
+        (a, ea), (b, eb) = fit["a"], fit["b"]
+        assert abs(a - 0.4) < 3 * ea * 1.5 and abs(b - 1.7) < 3 * eb * 1.5
+        hits += abs(b - 1.7) < eb
+    # 1-sigma coverage is 68%, Birge scaling only widens: >= 60% of 200 (binomial 3 sigma)
+    assert hits / trials > 0.60
+    # the error matches the analytic one of weighted least squares
+    v, _, sigma = _quadratic_data(rng)
+    X = an.QUADRATIC[1](v)
+    cov = np.linalg.inv(X.T @ (X / sigma[:, None] ** 2))
+    fit = an.linear_fit(X, 0.4 + 1.7 * v**2, sigma, ("a", "b"))  # exact data: chi2 = 0
+    assert fit.errors == pytest.approx(np.sqrt(np.diag(cov)), rel=1e-9)
+    assert fit.values == pytest.approx([0.4, 1.7], rel=1e-9)
+
+
+def test_understated_errors_are_scaled_up_and_unweighted_fit() -> None:
+    rng = np.random.default_rng(7)
+    v, y, sigma = _quadratic_data(rng, noise=0.05)
+    X = an.QUADRATIC[1](v)
+    honest = an.linear_fit(X, y, sigma, ("a", "b"))
+    small = an.linear_fit(X, y, sigma / 10, ("a", "b"))  # error bars 10x too small
+    assert small.values == pytest.approx(honest.values, rel=1e-9)  # same relative weights
+    assert small.chi2_red == pytest.approx(100 * honest.chi2_red, rel=1e-9)
+    # scaled by the Birge ratio sqrt(chi2_red): back to the spread the data really show
+    absolute = np.sqrt(np.diag(np.linalg.inv(X.T @ (X / sigma[:, None] ** 2))))
+    assert small.errors == pytest.approx(absolute * math.sqrt(honest.chi2_red), rel=1e-9)
+    assert abs(small["b"][0] - 1.7) < 3 * small["b"][1]
+    unweighted = an.linear_fit(
+        an.LINEAR[1](v), 2.0 + 3.0 * v + 0.01 * rng.standard_normal(v.size), None, ("c", "e")
+    )
+    assert not unweighted.weighted
+    assert abs(unweighted["e"][0] - 3.0) < 3 * unweighted["e"][1]
+    assert abs(unweighted["c"][0] - 2.0) < 3 * unweighted["c"][1]
+
+
+def _avg_dataset(rng) -> xr.Dataset:
+    """A synthetic seed-averaged study: drag = a_s + b_s V^2 + k_s D with known noise."""
+    shapes = ["circle", "half_circle"]
+    speeds = np.array([0.103, 0.412, 0.824, 1.236, 1.648, 2.06, 2.472, 3.09])
+    depths = np.array([0.0375, 0.075, 0.15])
+    a = np.array([0.5, 0.3])[:, None, None]
+    b = np.array([2.0, 1.2])[:, None, None]
+    k = np.array([40.0, 25.0])[:, None, None]
+    V, D = speeds[None, :, None], depths[None, None, :]
+    sem = 0.02 + 0.01 * V + 0 * D + 0 * a
+    drag = a + b * V**2 + k * D + sem * rng.standard_normal(sem.shape)
+    dims = ("shape", "speed", "depth")
+    return xr.Dataset(
+        {"drag": (dims, drag), "drag_sem": (dims, sem)},
+        coords={"shape": shapes, "speed": speeds, "depth": depths},
+    )
+
+
+def test_fit_along_recovers_per_shape_and_depth() -> None:
+    rng = np.random.default_rng(11)
+    avg = _avg_dataset(rng)
+    quad = an.fit_drag_speed(avg)
+    assert quad.sizes == {"shape": 2, "depth": 3}
+    true_b = xr.DataArray([2.0, 1.2], dims="shape", coords={"shape": avg["shape"]})
+    assert (abs(quad["b"] - true_b) < 3 * quad["b_err"]).all()
+    true_a = (
+        xr.DataArray([0.5, 0.3], dims="shape", coords={"shape": avg["shape"]})
+        + xr.DataArray([40.0, 25.0], dims="shape", coords={"shape": avg["shape"]}) * avg["depth"]
+    )
+    assert (abs(quad["a"] - true_a) < 3 * quad["a_err"]).all()
+    lin = an.fit_drag_depth(avg)
+    true_e = xr.DataArray([40.0, 25.0], dims="shape", coords={"shape": avg["shape"]})
+    assert (abs(lin["e"] - true_e) < 3 * lin["e_err"]).all()
+    assert (lin["n_points"] == 3).all() and (quad["n_points"] == 8).all()
+    # a point missing leaves the others fitted; fewer points than parameters gives NaN
+    avg["drag"][0, :7, 0] = np.nan
+    quad = an.fit_drag_speed(avg)
+    assert np.isnan(quad["b"][0, 0]) and np.isfinite(quad["b"][1, 0])
+
+
+def test_average_mean_and_sem_over_present_seeds() -> None:
+    vals = np.array([1.0, 2.0, 4.0, np.nan])  # four seeds, one missing
+    own = np.array([0.1, 0.2, 0.3, np.nan])
+    dims = ("shape", "speed", "depth", "seed")
+    data = {}
+    for s in an.SUMMARY_SERIES:
+        data[f"{s}_mean"] = (dims, vals.reshape(1, 1, 1, 4))
+        data[f"{s}_sem"] = (dims, own.reshape(1, 1, 1, 4))
+    ds = xr.Dataset(
+        data, coords={"shape": ["circle"], "speed": [1.0], "depth": [0.01], "seed": [0, 1, 2, 3]}
+    )
+    avg = an.average(ds)
+    assert avg["drag"].item() == pytest.approx(7.0 / 3.0)
+    assert avg["drag_sem"].item() == pytest.approx(np.std([1, 2, 4], ddof=1) / math.sqrt(3))
+    assert avg["n_seeds"].item() == 3
+    sem_time = math.sqrt(0.1**2 + 0.2**2 + 0.3**2) / 3
+    assert avg["drag_sem_time"].item() == pytest.approx(sem_time)
+    assert avg["drag_err"].item() == pytest.approx(max(sem_time, avg["drag_sem"].item()))
+    # two seeds agreeing by chance: the error bar falls back on the time-averaging error
+    close = ds.copy(deep=True)
+    close["drag_mean"][..., :2] = 1.0
+    agree = an.average(close.isel(seed=[0, 1]))
+    assert agree["drag_sem"].item() == 0.0
+    assert agree["drag_err"].item() == pytest.approx(math.sqrt(0.1**2 + 0.2**2) / 2)
+    # one seed: its own time-average error bar
+    one = an.average(ds.isel(seed=[1]))
+    assert one["drag_sem"].item() == pytest.approx(0.2) and one["n_seeds"].item() == 1
+
+
+def test_halfway_speed() -> None:
+    v = np.array([0.1, 0.3, 0.5, 0.7, 0.9, 1.1])
+    n = np.array([10.0, 9.0, 6.0, 4.0, 4.0, 4.0])  # low 10, plateau 4 -> target 7
+    assert an.halfway_speed(v, n) == pytest.approx(0.3 + (9 - 7) / (9 - 6) * 0.2)
+    assert math.isnan(an.halfway_speed(v, n[::-1]))  # rising: no drop
+    assert math.isnan(an.halfway_speed(v[:1], n[:1]))
+
+
+@pytest.fixture(scope="module")
+def study(grid_study):
+    return grid_study
+
+
+def test_combine_a_real_study(study) -> None:
+    victim = study / "runs" / "circle-V150-D1.5-s1.nc"
+    assert victim.is_file()
+    moved = victim.with_suffix(".bak")
+    victim.rename(moved)  # a missing run: NaN in the grid, planned in study.json
+    try:
+        ds = an.combine(study)
+    finally:
+        moved.rename(victim)
+    assert dict(ds.sizes) == {
+        "shape": 3,
+        "speed": 2,
+        "depth": 2,
+        "seed": 2,
+        "phi": 36,
+        "field_y": 60,
+        "field_x": 60,
+    }
+    assert list(ds["shape"].values) == ["circle", "half_circle", "inverted_half_circle"]
+    assert ds.attrs["runs_present"] == 23 and ds.attrs["runs_planned"] == 24
+    sel = {"shape": "circle", "speed": 1.5, "depth": 0.015}
+    assert np.isnan(ds["drag_mean"].sel(**sel, seed=1)) and ds["run_file"].sel(**sel, seed=1) == ""
+    assert np.isfinite(ds["drag_mean"].sel(**sel, seed=0))
+    assert np.isnan(ds["field_vx"].sel(**sel, seed=1)).all()
+    g, d_i = ds.attrs["gravity"], ds.attrs["d_intruder"]
+    assert ds["froude"].values == pytest.approx(ds["speed"].values ** 2 / (g * d_i))
+    assert ds.attrs["d_grain_mean"] == pytest.approx(0.0032)
+    full = an.average(an.combine(study))
+    assert (full["n_seeds"] == 2).all()
+    # the per-run contacts are averages of nonnegative counts
+    assert (full["contacts"] > 0).all()
+    onset = an.trail_onset(full)
+    assert float(onset["v_estimate"][0, 0]) == pytest.approx(
+        math.sqrt((0.0032 + 0.0254) * 9.81 / 2), rel=1e-12
+    )  # the paper's 37.5 cm/s
+
+
+def test_report_writes_csv(study) -> None:
+    paths = an.write_report(study)
+    names = sorted(p.stem for p in paths)
+    assert names == sorted(
+        [
+            "summary",
+            "runs",
+            "fit_drag_vs_speed",
+            "fit_drag_vs_depth",
+            "fit_lift_top_vs_speed",
+            "fit_lift_bottom_vs_speed",
+            "trail_onset",
+            "cost",
+        ]
+    )
+    import pandas as pd
+
+    summary = pd.read_csv(study / "report" / "summary.csv")
+    assert len(summary) == 12 and set(summary["n_seeds"]) == {2}
+    runs = pd.read_csv(study / "report" / "runs.csv")
+    assert len(runs) == 24 and runs["drag_mean"].notna().all()
+    fit = pd.read_csv(study / "report" / "fit_drag_vs_depth.csv")
+    assert len(fit) == 6 and fit["e"].notna().all()  # (shape, speed) pairs, 2 depths each
+    cost = pd.read_csv(study / "report" / "cost.csv")
+    assert cost["runs"][0] == 24 and cost["throughput_basis"][0] == "CPU time of whole runs"
+    runs_cpu = runs["cpu_s"]
+    assert (runs_cpu > 0).all() and cost["cpu_core_hours"][0] == pytest.approx(
+        runs_cpu.sum() / 3600, rel=1e-4
+    )
+    rate = (runs["grains"] * runs["steps"]).sum() / runs_cpu.sum()
+    assert cost["particle_steps_per_core_s"][0] == pytest.approx(rate, rel=1e-4)
+    assert cost["settle_core_s_per_grain"][0] > 0
+    assert cost["paper-speed_core_hours"][0] > cost["paper-speed_runs_core_hours"][0] > 0

@@ -1,0 +1,201 @@
+"""Sweeps on Dask: a tiny study completes, survives a killed worker, skips what is done and
+redoes a half-written file."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import study_faults
+from study_helpers import TINY_FLAGS, tiny_spec
+from typer.testing import CliRunner
+
+from graindrag.cli import app
+from graindrag.io import is_complete
+from graindrag.study.spec import run_name
+from graindrag.study.sweep import (
+    config_mismatch,
+    plan,
+    run_done,
+    stored_config_matches,
+    sweep,
+)
+
+pytest.importorskip("distributed")
+cloudpickle = pytest.importorskip("cloudpickle")
+
+EXPECTED = sorted(run_name(p) for p in tiny_spec().points())
+
+
+def _sweep_cli(out: Path, *extra: str) -> tuple[dict, subprocess.CompletedProcess]:
+    """``graindrag sweep`` of the tiny study as a subprocess; its JSON line and the process."""
+    args = [
+        sys.executable,
+        "-m",
+        "graindrag",
+        "sweep",
+        "--speeds",
+        "0.5 m/s,150 cm/s",
+        "--depths",
+        "1.5 cm",
+        "--seeds",
+        "0-1",
+        *TINY_FLAGS,
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--json",
+        "--quiet",
+        *extra,
+    ]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stdout  # --json: one line on stdout, nothing else
+    return json.loads(lines[0]), proc
+
+
+def _files(out: Path) -> list[str]:
+    return sorted(p.name for p in (out / "runs").iterdir())
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> tuple[Path, dict, float]:
+    """The tiny study (2 speeds x 2 seeds) run once by the CLI on its own 2-worker cluster."""
+    out = tmp_path_factory.mktemp("sweep") / "tiny"
+    t0 = time.perf_counter()
+    summary, _ = _sweep_cli(out)
+    return out, summary, time.perf_counter() - t0
+
+
+def test_tiny_study_completes_on_local_cluster(finished) -> None:
+    out, summary, _ = finished
+    assert summary == {
+        "runs_total": 4,
+        "runs_done_now": 4,
+        "runs_skipped": 0,
+        "out": str(out.resolve()),
+    }
+    assert _files(out) == EXPECTED
+    assert all(is_complete(out / "runs" / name) for name in EXPECTED)
+    # one bed per seed, shared by both speeds, settled by its own task
+    assert len(list((out / "beds").glob("bed-*.npz"))) == 2
+    assert len(list((out / "beds").glob("settle-*.json"))) == 2
+
+
+def test_second_invocation_does_no_work(finished, tmp_path) -> None:
+    out = tmp_path / "tiny"
+    shutil.copytree(finished[0], out)
+    before = {n: (out / "runs" / n).stat().st_mtime_ns for n in EXPECTED}
+    t0 = time.perf_counter()
+    summary, proc = _sweep_cli(out)
+    assert summary["runs_done_now"] == 0 and summary["runs_skipped"] == 4
+    assert summary["runs_total"] == 4
+    assert {n: (out / "runs" / n).stat().st_mtime_ns for n in EXPECTED} == before
+    # nothing to do: no cluster is started, so it is much faster than the first sweep
+    assert time.perf_counter() - t0 < finished[2]
+    # --out alone resumes the study recorded in study.json
+    args = [sys.executable, "-m", "graindrag", "sweep", "--out", str(out), "--json"]
+    again = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.strip().splitlines()[-1])["runs_skipped"] == 4
+
+
+def test_half_written_file_is_redone(finished, tmp_path, client) -> None:
+    out = tmp_path / "tiny"
+    shutil.copytree(finished[0], out)
+    victim = out / "runs" / EXPECTED[1]
+    size = victim.stat().st_size
+    with open(victim, "r+b") as fh:  # a writer that died half-way (no atomic rename)
+        fh.truncate(size // 2)
+    assert not is_complete(victim)
+    others = {n: (out / "runs" / n).stat().st_mtime_ns for n in EXPECTED if n != victim.name}
+    notes: list[str] = []
+    summary = sweep(tiny_spec(), out, client=client, report=notes.append)
+    assert f"redoing {victim.name}: incomplete or corrupt" in notes, notes
+    assert (summary.runs_done_now, summary.runs_skipped, summary.failed) == (1, 3, {})
+    assert is_complete(victim) and victim.stat().st_size > size // 2
+    assert {n: (out / "runs" / n).stat().st_mtime_ns for n in others} == others
+
+
+def test_killed_worker_is_rescheduled(tmp_path, client) -> None:
+    out = tmp_path / "killed"
+    cloudpickle.register_pickle_by_value(study_faults)  # workers cannot import tests/
+    pids_before = set(client.run(os.getpid).values())
+    summary = sweep(tiny_spec(), out, client=client, runner=study_faults.die_once)
+    marker = (out / "killed-once").read_text().split()
+    assert int(marker[0]) in pids_before  # a worker really died ...
+    client.wait_for_workers(2, timeout=60)
+    assert int(marker[0]) not in set(client.run(os.getpid).values())  # ... and was replaced
+    assert (summary.runs_total, summary.runs_done_now, summary.runs_skipped) == (4, 4, 0)
+    assert summary.failed == {}
+    # every run present exactly once, complete, and no temporary files left behind
+    assert _files(out) == EXPECTED
+    assert all(
+        run_done(out / "runs" / n, t.config)
+        for n, t in zip(EXPECTED, sorted(plan(tiny_spec(), out), key=lambda t: t.name), strict=True)
+    )
+    assert sweep(tiny_spec(), out, client=client).runs_done_now == 0
+
+
+def test_file_of_other_parameters_is_stale(finished) -> None:
+    out = finished[0]
+    task = plan(tiny_spec(), out)[0]
+    assert config_mismatch(task.path, task.config) is None
+    other = plan(tiny_spec(params={"grains": 400, "width": "8 cm", "travel": "1.9 cm"}), out)[0]
+    assert other.path == task.path and not stored_config_matches(task.path, other.config)
+    assert config_mismatch(task.path, other.config) == (
+        "config.drag.travel is 0.02, the study asks for 0.019"
+    )
+
+
+def test_cli_on_an_existing_scheduler(tmp_path, client) -> None:
+    """``--scheduler tcp://...`` runs on that cluster (and leaves it running)."""
+    out = tmp_path / "remote"
+    args = [
+        "sweep",
+        "--speeds",
+        "1 m/s",
+        "--depths",
+        "1.5 cm",
+        "--seeds",
+        "3",
+        *TINY_FLAGS,
+        "--out",
+        str(out),
+        "--scheduler",
+        client.scheduler.address,
+        "--json",
+    ]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout.strip().splitlines()[-1]) == {
+        "runs_total": 1,
+        "runs_done_now": 1,
+        "runs_skipped": 0,
+        "out": str(out.resolve()),
+    }
+    assert _files(out) == ["circle-V100-D1.5-s3.nc"]
+    assert len(client.scheduler_info()["workers"]) == 2  # the cluster is still there
+
+
+def test_cli_input_errors(tmp_path) -> None:
+    runner = CliRunner()
+    res = runner.invoke(app, ["sweep", "--out", str(tmp_path / "none")])
+    assert res.exit_code == 2 and "STUDY.toml" in res.output
+    res = runner.invoke(app, ["sweep", "--preset", "paper-sped"])
+    assert res.exit_code == 2 and "paper-speed" in res.output
+    res = runner.invoke(app, ["sweep", "--speeds", "1 m/s", "--depths", "1 cm", "--seeds", "2-1"])
+    assert res.exit_code == 2 and "range" in res.output
+    res = runner.invoke(
+        app,
+        ["sweep", "--speeds", "1 m/s", "--depths", "1 cm", "--width", "5 cm", "--travel", "10 cm"],
+    )
+    assert res.exit_code == 2 and "travel" in res.output
