@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from graindrag.config import Numerics, RunConfig
+from graindrag.config import RunConfig
 from graindrag.experiment import DragExperiment
 from graindrag.simulation import Simulation, available_threads
 
@@ -37,18 +37,7 @@ def time_drag(
 
     ``observe(sim)`` may attach observers after the warm-up (the run's measurements).
     """
-    numerics = sim0.numerics.model_copy(update={"threads": threads})
-    sim = Simulation(
-        sim0.state.copy(),
-        dt=sim0.dt,
-        contact=sim0.contact,
-        gravity=sim0.gravity,
-        width=sim0.width,
-        intruder=sim0.intruder,
-        intruder_position=sim0.intruder_position,
-        intruder_velocity=(1.03, 0.0),
-        numerics=Numerics.model_validate(numerics.model_dump()),
-    )
+    sim = sim0.copy(threads=threads, intruder_velocity=(1.03, 0.0))
     sim.run(warmup)  # compiles (first time) and builds the lists
     if observe is not None:
         observe(sim)

@@ -46,7 +46,7 @@ from types import ModuleType
 import numba
 import numpy as np
 
-from graindrag.config import Numerics, RunConfig
+from graindrag.config import RunConfig
 from graindrag.experiment import DragExperiment
 from graindrag.kernels.layout import A_FX, A_FY, A_STEPS, FX, FY, TQ, VX, VY, W, X, Y
 from graindrag.simulation import Simulation
@@ -103,18 +103,7 @@ def prepare(grains: int, width: float, threads: int = 2) -> Simulation:
 
 def drag_sim(sim0: Simulation, threads: int, velocity: float = SPEED) -> Simulation:
     """A fresh drag simulation from sim0's state (as ``time_drag`` builds it)."""
-    numerics = sim0.numerics.model_copy(update={"threads": threads})
-    return Simulation(
-        sim0.state.copy(),
-        dt=sim0.dt,
-        contact=sim0.contact,
-        gravity=sim0.gravity,
-        width=sim0.width,
-        intruder=sim0.intruder,
-        intruder_position=sim0.intruder_position,
-        intruder_velocity=(velocity, 0.0),
-        numerics=Numerics.model_validate(numerics.model_dump()),
-    )
+    return sim0.copy(threads=threads, intruder_velocity=(velocity, 0.0))
 
 
 def graindrag_intruder_force(

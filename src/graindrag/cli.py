@@ -23,7 +23,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from .config import RunConfig
+from .config import RunConfig, validation_message
 
 app = typer.Typer(
     add_completion=False,
@@ -118,12 +118,7 @@ def build_config(flat: dict[str, Any], origin: str = "the command line") -> RunC
     try:
         return RunConfig.model_validate(nested)
     except ValidationError as exc:
-        lines = []
-        for e in exc.errors():
-            loc = ".".join(str(p) for p in e["loc"])
-            msg = e["msg"].removeprefix("Value error, ")
-            lines.append(f"{loc}: {msg}" if loc else msg)
-        raise InputError("; ".join(lines)) from None
+        raise InputError(validation_message(exc)) from None
 
 
 def _progress_callback(progress: Progress):

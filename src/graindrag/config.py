@@ -31,7 +31,14 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
 
 from .units import to_si
 
@@ -260,6 +267,16 @@ class RunConfig(Section):
                 f"{travel:g} m"
             )
         return self
+
+
+def validation_message(exc: ValidationError) -> str:
+    """One line per problem of a pydantic error, each starting with the field's dotted name."""
+    lines = []
+    for e in exc.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"{loc}: {msg}" if loc else msg)
+    return "; ".join(lines)
 
 
 def flatten_for_attrs(cfg: BaseModel, prefix: str = "") -> dict[str, Any]:

@@ -219,6 +219,25 @@ class Simulation:
                 f"centres must satisfy 0 <= x <= width={width:g} m and y >= 0"
             )
 
+    def copy(
+        self, *, threads: int | None = None, intruder_velocity: tuple[float, float] | None = None
+    ) -> Simulation:
+        """A fresh Simulation of the same system from the current state (observers not kept).
+
+        ``threads`` and ``intruder_velocity`` may be changed (benchmarks time one state on
+        several thread counts).
+        """
+        numerics = self.numerics
+        if threads is not None:
+            numerics = type(numerics).model_validate({**numerics.model_dump(), "threads": threads})
+        velocity = (float(self.ist[I_VX]), float(self.ist[I_VY]))
+        return Simulation(
+            self.state.copy(), dt=self.dt, contact=self.contact, gravity=self.gravity,
+            width=self.width, intruder=self.intruder, intruder_position=self.intruder_position,
+            intruder_velocity=intruder_velocity if intruder_velocity is not None else velocity,
+            numerics=numerics, profile_bins=self.prof.shape[0],
+        )  # fmt: skip
+
     def invalidate(self) -> None:
         """Call after changing the state from outside: lists and forces are redone."""
         self._fresh = True

@@ -756,7 +756,7 @@ def fig19(ctx: Context) -> Figure:
     (shape,) = ctx.shapes(["circle"])
     (depth,) = ctx.pick("depth", (0.0375,), "D")
     speeds = ctx.pick("speed", (0.103, 0.618, 1.03, 1.65), "V")
-    fig, axes = _new(len(speeds), ncols=min(2, len(speeds)), size=(6.5, 4.0))
+    fig, axes = _new(len(speeds), ncols=min(2, len(speeds)), size=(5.5, 5.0))
     for ax, v, letter in zip(axes, speeds, "abcd", strict=False):
         _snapshot(ctx, fig, ax, shape, v, depth)
         _panel(ax, letter)

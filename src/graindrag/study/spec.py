@@ -61,7 +61,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import Length, RunConfig, Shape, Speed
+from ..config import Length, RunConfig, Shape, Speed, validation_message
 
 __all__ = [
     "PRESETS",
@@ -386,12 +386,7 @@ def build_spec(
     try:
         return StudySpec.model_validate(data)
     except ValidationError as exc:
-        lines = []
-        for e in exc.errors():
-            loc = ".".join(str(p) for p in e["loc"])
-            msg = e["msg"].removeprefix("Value error, ")
-            lines.append(f"{loc}: {msg}" if loc else msg)
-        raise SpecError("; ".join(lines)) from None
+        raise SpecError(validation_message(exc)) from None
 
 
 def estimated_cost(cfg: RunConfig) -> float:
