@@ -140,8 +140,11 @@ def test_grain_inside_box_is_accepted() -> None:
     st = GrainState.from_arrays(
         np.array([R_S, 0.1 - R_S]), np.array([R_S, R_S]), np.full(2, R_S), np.full(2, M_S)
     )
-    Simulation(st, dt=DT, width=0.1).run(1)  # touching the walls, inside
+    sim = Simulation(st, dt=DT, width=0.1)  # touching the walls, inside
+    sim.run(1)
+    assert sim.step == 1 and np.all(np.isfinite(sim.state.dyn))
     edge = GrainState.from_arrays(
         np.array([0.0, 0.1]), np.zeros(2), np.full(2, R_S), np.full(2, M_S)
     )
-    Simulation(edge, dt=DT, width=0.1)  # centres on the boundary satisfy 0 <= x <= width
+    # centres on the boundary satisfy 0 <= x <= width: accepted, no error
+    assert Simulation(edge, dt=DT, width=0.1).state.n == 2
