@@ -633,7 +633,7 @@ def fig22(ctx: Context) -> Figure:
         raise Skip(f"no profiles at {ctx.speed_label(speed)}")
     ax.set_ylabel(r"$\langle N(\phi)\rangle$")
     ax.set_title(f"circle, {ctx.speed_label(speed)}", fontsize="medium")
-    ax.legend(fontsize="x-small", frameon=False, ncol=2, loc="upper left")
+    ax.legend(fontsize="x-small", frameon=False, loc="center left")
     speeds = ctx.avg["speed"].values
     others = speeds[speeds != speed]
     if others.size:

@@ -30,13 +30,16 @@ reported and not retried.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import json
 import math
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -291,10 +294,26 @@ def _open_client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     # without bokeh there is no dashboard, but the scheduler's HTTP server still binds a port:
     # a free one then, so a second study on the same machine does not warn about 8787
     dashboard = ":8787" if importlib.util.find_spec("bokeh") is not None else ":0"
-    cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard
-    )
+    with _workers_ignore_sigint():
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard
+        )
     return Client(cluster), cluster
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (an ignored signal stays ignored across
+    exec, and Python then installs no handler), so Ctrl-C in a terminal, which signals the
+    whole process group, reaches only the sweep, which then closes the cluster in order."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def write_spec(spec: StudySpec, out: Path) -> Path:
@@ -399,7 +418,9 @@ def sweep(
             )
             futures[fut] = task
         _collect(as_completed(futures), futures, summary, progress, note)
-    except BaseException:
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt) and own:
+            _quiet_shutdown()
         for fut in futures:
             fut.cancel()
         raise
@@ -410,6 +431,15 @@ def sweep(
                 cluster.close()
     summary.wall_s = time.perf_counter() - t0
     return summary
+
+
+def _quiet_shutdown() -> None:
+    """Silence Dask's and tornado's logs while an interrupted sweep tears its cluster down:
+    the cancellation of runs in flight is intended, its tracebacks tell the user nothing."""
+    import logging
+
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
 def _collect(
