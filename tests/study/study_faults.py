@@ -22,3 +22,15 @@ def die_once(cfg_data: dict[str, Any], path: str, cache: str, bed_key: str | Non
     os.write(fd, f"{os.getpid()} {Path(path).name}\n".encode())
     os.close(fd)
     os._exit(1)
+
+
+def write_lock_modules() -> tuple[str, str]:
+    """Module of xarray's NetCDF write lock in this process: as is, and as run_task writes."""
+    from xarray.backends.locks import get_write_lock
+
+    from graindrag.study.sweep import _local_file_locks
+
+    plain = type(get_write_lock("probe")).__module__
+    with _local_file_locks():
+        local = type(get_write_lock("probe")).__module__
+    return plain, local

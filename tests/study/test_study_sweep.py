@@ -199,3 +199,11 @@ def test_cli_input_errors(tmp_path) -> None:
         ["sweep", "--speeds", "1 m/s", "--depths", "1 cm", "--width", "5 cm", "--travel", "10 cm"],
     )
     assert res.exit_code == 2 and "travel" in res.output
+
+
+def test_workers_write_files_under_a_local_lock(client) -> None:
+    """xarray would take a scheduler-held distributed.Lock per file inside a worker."""
+    cloudpickle.register_pickle_by_value(study_faults)
+    plain, local = client.submit(study_faults.write_lock_modules, pure=False).result()
+    assert plain.startswith("distributed")  # what xarray does by default in a worker
+    assert not local.startswith("distributed")  # what run_task does

@@ -258,7 +258,8 @@ def run_task(
     # projects the cost of larger studies from it
     result.dataset.attrs["cpu_s"] = time.process_time() - cpu0
     result.dataset.attrs["output"] = str(out)
-    write_result(result.dataset, out)
+    with _local_file_locks():
+        write_result(result.dataset, out)
     s = {**result.summary, "cpu_s": result.dataset.attrs["cpu_s"]}
     keep = (
         "drag_mean",
@@ -271,6 +272,20 @@ def run_task(
         "bed_from_cache",
     )
     return {**record, "status": "done", "reused": False, **{k: s[k] for k in keep}}
+
+
+@contextlib.contextmanager
+def _local_file_locks() -> Iterator[None]:
+    """Make xarray guard the NetCDF write with a process-local lock.
+
+    Inside a Dask worker xarray would otherwise take a cluster-wide ``distributed.Lock`` per
+    file, a round trip to the scheduler for a file no other task writes; a stalled
+    scheduler connection then stalls the worker.
+    """
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):
+        yield
 
 
 # --------------------------------------------------------------------------- the sweep
