@@ -142,17 +142,7 @@ class DragExperiment:
                 intruder=(self.outline, x0, iy),
             )
             state = bed.state.copy()
-        sim = Simulation(
-            state,
-            dt=self.dt,
-            contact=cfg.contact,
-            gravity=cfg.container.gravity,
-            width=cfg.container.width,
-            intruder=self.outline,
-            intruder_position=(x0, iy),
-            numerics=cfg.numerics,
-            profile_bins=cfg.measure.profile_bins,
-        )
+        sim = self._simulation(state, (x0, iy))
         if cfg.bed.insertion == "carve" and cfg.bed.relax_time > 0:
             sim.run(int(math.ceil(cfg.bed.relax_time / self.dt)))
         surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
@@ -196,20 +186,19 @@ class DragExperiment:
             "snaps": SnapshotRecorder(plan["snap_steps"], t0),
         }
 
+    def _simulation(self, state: GrainState, position: tuple[float, float]) -> Simulation:
+        """The drag-phase Simulation of this run's config for ``state``."""
+        cfg = self.cfg
+        return Simulation(
+            state, dt=self.dt, contact=cfg.contact, gravity=cfg.container.gravity,
+            width=cfg.container.width, intruder=self.outline, intruder_position=position,
+            numerics=cfg.numerics, profile_bins=cfg.measure.profile_bins,
+        )  # fmt: skip
+
     def _restore(self, saved: dict[str, Any]) -> Simulation:
         """A Simulation continuing bit for bit from a checkpoint's saved state."""
-        cfg = self.cfg
         state = GrainState(saved["dyn"], saved["prop"], saved["ids"])
-        sim = Simulation(
-            state,
-            dt=self.dt,
-            contact=cfg.contact,
-            gravity=cfg.container.gravity,
-            width=cfg.container.width,
-            intruder=self.outline,
-            numerics=cfg.numerics,
-            profile_bins=cfg.measure.profile_bins,
-        )
+        sim = self._simulation(state, (0.0, 0.0))
         sim.set_state(saved)
         return sim
 
