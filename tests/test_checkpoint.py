@@ -26,7 +26,7 @@ RUN = [
     "--depth",
     "2 cm",
     "--speed",
-    "0.2 m/s",
+    "0.1 m/s",
     "--threads",
     "1",
     "--seed",
@@ -68,6 +68,7 @@ def _same_arrays(a: Path, b: Path) -> None:
 def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_path) -> None:
     out = tmp_path / "killed.nc"
     rng = random.Random(2013)
+    ckpt = out.parent / (out.name + ".ckpt")
     kills = 0
     for _attempt in range(12):
         proc = subprocess.Popen(
@@ -76,12 +77,21 @@ def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_pat
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
         )
-        if kills < 3:
-            # startup + cache load take ~2-4 s, the drag ~2-4 s: kills land in all phases
-            time.sleep(rng.uniform(1.5, 7.0))
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGKILL)
-                kills += 1
+        if kills == 0:
+            # the first kill lands anywhere in start-up, bed loading or the first drag steps
+            time.sleep(rng.uniform(0.5, 3.0))
+        elif kills < 3:
+            # later kills land in the drag: wait for the resumed run's next checkpoint
+            mtime = ckpt.stat().st_mtime_ns if ckpt.exists() else 0
+            deadline = time.monotonic() + 300
+            while proc.poll() is None and time.monotonic() < deadline:
+                if ckpt.exists() and ckpt.stat().st_mtime_ns != mtime:
+                    break
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.0, 0.3))
+        if kills < 3 and proc.poll() is None:
+            proc.send_signal(signal.SIGKILL)
+            kills += 1
         proc.wait(timeout=600)
         if proc.returncode == 0 and is_complete(out):
             break

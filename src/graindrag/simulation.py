@@ -28,7 +28,7 @@ import numpy as np
 from .config import Contact, Numerics
 from .kernels import contact as law
 from .kernels import engine
-from .kernels.diagnostics import contact_counts, elastic_energy
+from .kernels.diagnostics import contact_counts, elastic_energy, max_overlap_ratio
 from .kernels.layout import (
     D_I,
     D_J,
@@ -45,7 +45,6 @@ from .kernels.layout import (
     N_STATS,
     OK,
     OVERLAP_BLOWUP,
-    RAD,
     X,
     Y,
 )
@@ -147,8 +146,8 @@ class Simulation:
         n = state.n
         self.frc = np.zeros((N_FRC, n))
         self.ref = np.zeros((2, n))
-        self.nbr = np.zeros((n, 16), dtype=np.int32)
-        self.nnb = np.zeros(n, dtype=np.int32)
+        self.pairs = np.zeros((2, 6 * max(n, 1)), dtype=np.int32)  # flat half list (i, j)
+        self.seg = np.zeros((self.threads, 2), dtype=np.int64)  # each chunk's pair range
         self.buf = np.zeros((self.threads, N_FRC, n))  # per-chunk halo buffers, kept zero
         self.stats = np.zeros(N_STATS, dtype=np.int64)
         self.diag = np.zeros(N_DIAG)
@@ -276,14 +275,14 @@ class Simulation:
         numba.set_num_threads(self.threads)
         init = self._fresh
         self._fresh = False
-        status, done, self.nbr = engine.advance(
+        status, done, self.pairs = engine.advance(
             self.state.dyn,
             self.state.prop,
             self.frc,
             self.state.ids,
             self.ref,
-            self.nbr,
-            self.nnb,
+            self.pairs,
+            self.seg,
             self.buf,
             self.prims,
             self.ist,
@@ -325,7 +324,9 @@ class Simulation:
         )
 
     # ----------------------------------------------------------------- exact checkpoints
-    _STATE_ARRAYS = ("frc", "ref", "nbr", "nnb", "buf", "stats", "acc", "faces", "prof", "ist")
+    _STATE_ARRAYS = (
+        "frc", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
+    )  # fmt: skip
 
     def get_state(self) -> dict[str, object]:
         """Everything the step loop depends on, for a bitwise-exact continuation."""
@@ -385,8 +386,8 @@ class Simulation:
         e_el = elastic_energy(
             s.dyn,
             s.prop,
-            self.nbr,
-            self.nnb,
+            self.pairs,
+            self.seg,
             self.contact.kappa,
             kappa_wall,
             self.width if self.width is not None else 0.0,
@@ -400,22 +401,12 @@ class Simulation:
     def contact_numbers(self) -> np.ndarray:
         """Grain-grain contacts per grain, in memory order."""
         self._ensure_lists()
-        return contact_counts(self.state.dyn, self.state.prop, self.nbr, self.nnb)
+        return contact_counts(self.state.dyn, self.state.prop, self.pairs, self.seg)
 
     def max_overlap_ratio(self) -> float:
-        """Largest grain-grain overlap divided by the smaller radius (brute force on the list)."""
+        """Largest grain-grain overlap divided by the smaller radius (from the pair list)."""
         self._ensure_lists()
-        s = self.state
-        x, y, r = s.dyn[X], s.dyn[Y], s.prop[RAD]
-        worst = 0.0
-        for i in range(s.n):
-            js = self.nbr[i, : self.nnb[i]]
-            if js.size == 0:
-                continue
-            d = np.hypot(x[i] - x[js], y[i] - y[js])
-            delta = r[i] + r[js] - d
-            worst = max(worst, float(np.max(delta / np.minimum(r[i], r[js]))))
-        return worst
+        return float(max_overlap_ratio(self.state.dyn, self.state.prop, self.pairs, self.seg))
 
     @property
     def rebuilds(self) -> int:

@@ -11,10 +11,12 @@ One step of :func:`advance` (the order is the contract the rest of graindrag rel
    pairs in parallel over fixed chunks into per-chunk buffers (no races, deterministic for a
    given chunk count), then walls, then the intruder contacts (serial, few grains), which also
    accumulate the intruder's measurements;
-4. second half kick, which also checks for non-finite or runaway velocities.
+4. second half kick, which also checks for non-finite or runaway velocities. Inside one
+   :func:`advance` call it is fused with the first half kick of the next step (one memory
+   pass, the same arithmetic).
 
-Velocities are synchronised with positions at the end of each step. Gravity enters as an
-acceleration, so ``frc`` holds contact forces only.
+Velocities are synchronised with positions at the end of each :func:`advance` call. Gravity
+enters as an acceleration, so ``frc`` holds contact forces only.
 """
 
 from __future__ import annotations
@@ -119,23 +121,34 @@ def _body_contact(delta, nx, ny, vrx, vry, w, lever, cp, row, clamp, model):
     return fn * nx + ft * tx, fn * ny + ft * ty, -lever * ft, fn
 
 
-@nb.njit(cache=True, parallel=True)
-def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, worst_j):
-    """Grain-grain contact forces of the half list, into ``frc`` (overwritten).
+# Pairs per block of the force loop: the staging buffers of a block stay in L1.
+PAIR_BLOCK = 256
+# Floor of the squared centre distance: coincident centres get a zero (not NaN) normal.
+_TINY_R2 = 1e-300
+# Compiler settings of the pair loop. ``error_model="numpy"`` removes the division-by-zero
+# branch that blocks vectorisation; the fast-math flags allow FMA contraction and
+# reassociation but keep NaN/inf semantics (a blow-up must still show as NaN).
+_PAIR_JIT = dict(
+    cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}
+)
 
-    Grains are split into fixed contiguous chunks, one per thread. A chunk writes ``frc``
-    only inside its own index range; a partner j beyond it (j > i, and near i in memory since
-    grains are sorted by cell) goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
-    afterwards in chunk order. No races, and results depend on the chunk count only. The
-    largest overlap/radius of each chunk is written to ``worst`` for the blow-up check.
+
+@nb.njit(inline="always", **_PAIR_JIT)
+def _pair_chunk(dyn, prop, frc, pairs, p0, p1, hi, halo, cp, opt, par):
+    """Forces of the pairs ``p0:p1`` (first members below ``hi``); returns (band top, excess).
+
+    Each block of pairs is done in three loops: gather the pair data into small contiguous
+    buffers, evaluate the contact law on them (branch-free and contiguous, so it compiles to
+    SIMD; a listed pair not in contact gives exactly zero force), then scatter the forces.
+    Partners j >= hi go to ``halo`` instead of ``frc``.
     """
-    nchunk = buf.shape[0]
     clamp = opt[OPT_CLAMP] == 1
     model = opt[OPT_FRICTION]
     kappa = cp[GRAIN_GRAIN, KAPPA]
     sigma = cp[GRAIN_GRAIN, SIGMA]
     mu = cp[GRAIN_GRAIN, MU]
     gamma_t = cp[GRAIN_GRAIN, GAMMA_T]
+    limit = par[PAR_MAX_OVERLAP]
     x = dyn[X]
     y = dyn[Y]
     vx = dyn[VX]
@@ -145,81 +158,118 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
     fxa = frc[FX]
     fya = frc[FY]
     tqa = frc[TQ]
+    pi = pairs[0]
+    pj = pairs[1]
+    stage = np.empty((11, PAIR_BLOCK))
+    gdx = stage[0]
+    gdy = stage[1]
+    gri = stage[2]
+    grj = stage[3]
+    gvx = stage[4]
+    gvy = stage[5]
+    grw = stage[6]
+    bfx = stage[7]
+    bfy = stage[8]
+    blf = stage[9]
+    bex = stage[10]
+    top = hi
+    worst = -np.inf
+    for b0 in range(p0, p1, PAIR_BLOCK):
+        m = min(PAIR_BLOCK, p1 - b0)
+        for q in range(m):
+            i = pi[b0 + q]
+            j = pj[b0 + q]
+            gdx[q] = x[i] - x[j]
+            gdy[q] = y[i] - y[j]
+            gri[q] = r[i]
+            grj[q] = r[j]
+            gvx[q] = vx[i] - vx[j]
+            gvy[q] = vy[i] - vy[j]
+            grw[q] = r[i] * w[i] + r[j] * w[j]
+        for q in range(m):
+            dx = gdx[q]
+            dy = gdy[q]
+            s = gri[q] + grj[q]
+            r2 = max(dx * dx + dy * dy, _TINY_R2)
+            dist = math.sqrt(r2)
+            delta = max(s - dist, 0.0)
+            bex[q] = delta - limit * min(gri[q], grj[q])
+            # one division for both 1/dist and the lever-arm ratio dist/s
+            inv_ds = 1.0 / (dist * s)
+            inv = s * inv_ds
+            lever = r2 * inv_ds
+            nxp = dx * inv
+            nyp = dy * inv
+            vrx = gvx[q]
+            vry = gvy[q]
+            vn = vrx * nxp + vry * nyp
+            vt = -vrx * nyp + vry * nxp - lever * grw[q]
+            fn = normal_force(delta, vn, kappa, sigma, clamp)
+            ft = tangential_force(fn, vt, mu, gamma_t, model)
+            bfx[q] = fn * nxp - ft * nyp
+            bfy[q] = fn * nyp + ft * nxp
+            blf[q] = lever * ft
+        for q in range(m):
+            i = pi[b0 + q]
+            j = pj[b0 + q]
+            fx = bfx[q]
+            fy = bfy[q]
+            lf = blf[q]
+            e = bex[q]
+            if e > worst:
+                worst = e
+            fxa[i] += fx
+            fya[i] += fy
+            tqa[i] -= gri[q] * lf
+            if j < hi:
+                fxa[j] -= fx
+                fya[j] -= fy
+                tqa[j] -= grj[q] * lf
+            else:
+                halo[0, j] -= fx
+                halo[1, j] -= fy
+                halo[2, j] -= grj[q] * lf
+                if j >= top:
+                    top = j + 1
+    return top, worst
+
+
+@nb.njit(parallel=True, **_PAIR_JIT)
+def _pair_chunks_parallel(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
+    """One thread per chunk of :func:`pair_forces`."""
+    nchunk = buf.shape[0]
     bounds = chunk_bounds(n, nchunk)
-    band = np.zeros(nchunk, dtype=np.int64)
     for ch in nb.prange(nchunk):
         lo = bounds[ch]
         hi = bounds[ch + 1]
-        halo = buf[ch]
-        for i in range(lo, hi):
-            fxa[i] = 0.0
-            fya[i] = 0.0
-            tqa[i] = 0.0
-        top = hi
-        wmax = 0.0
-        wi = -1
-        wj = -1
-        for i in range(lo, hi):
-            xi = x[i]
-            yi = y[i]
-            ri = r[i]
-            vxi = vx[i]
-            vyi = vy[i]
-            wi_spin = w[i]
-            fxi = 0.0
-            fyi = 0.0
-            tqi = 0.0
-            for k in range(nnb[i]):
-                j = nbr[i, k]
-                dx = xi - x[j]
-                dy = yi - y[j]
-                rj = r[j]
-                s = ri + rj
-                r2 = dx * dx + dy * dy
-                if r2 >= s * s:
-                    continue
-                dist = math.sqrt(r2)
-                delta = s - dist
-                if delta > wmax * min(ri, rj):
-                    wmax = delta / min(ri, rj)
-                    wi = i
-                    wj = j
-                if dist == 0.0:
-                    continue
-                inv = 1.0 / dist
-                nxp = dx * inv
-                nyp = dy * inv
-                vrx = vxi - vx[j]
-                vry = vyi - vy[j]
-                vn = vrx * nxp + vry * nyp
-                lever = dist / s
-                ai = ri * lever
-                aj = rj * lever
-                vt = -vrx * nyp + vry * nxp - (ai * wi_spin + aj * w[j])
-                fn = normal_force(delta, vn, kappa, sigma, clamp)
-                ft = tangential_force(fn, vt, mu, gamma_t, model)
-                fx = fn * nxp - ft * nyp
-                fy = fn * nyp + ft * nxp
-                fxi += fx
-                fyi += fy
-                tqi -= ai * ft
-                if j < hi:
-                    fxa[j] -= fx
-                    fya[j] -= fy
-                    tqa[j] -= aj * ft
-                else:
-                    halo[0, j] -= fx
-                    halo[1, j] -= fy
-                    halo[2, j] -= aj * ft
-                    if j >= top:
-                        top = j + 1
-            fxa[i] += fxi
-            fya[i] += fyi
-            tqa[i] += tqi
-        band[ch] = top
-        worst[ch] = wmax
-        worst_i[ch] = wi
-        worst_j[ch] = wj
+        frc[:, lo:hi] = 0.0
+        band[ch], excess[ch] = _pair_chunk(
+            dyn, prop, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
+        )
+
+
+@nb.njit(**_PAIR_JIT)
+def pair_forces(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess):
+    """Grain-grain contact forces of the flat half list, into ``frc`` (overwritten).
+
+    Grains are split into fixed contiguous chunks, one per thread; chunk c's pairs are
+    ``pairs[:, seg[c, 0]:seg[c, 1]]``. A chunk writes ``frc`` only inside its own index range;
+    a partner j beyond it goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
+    afterwards in chunk order. No races, and results depend on the chunk count only.
+    ``excess[c]`` gets the chunk's largest ``overlap - max_overlap * min(r_i, r_j)`` (> 0
+    flags a blow-up; :func:`worst_pair` then finds it). One chunk runs without the parallel
+    machinery (about 10% faster on one thread).
+    """
+    nchunk = buf.shape[0]
+    band = np.zeros(nchunk, dtype=np.int64)
+    if nchunk == 1:
+        frc[:, :n] = 0.0
+        band[0], excess[0] = _pair_chunk(
+            dyn, prop, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
+        )
+        return
+    _pair_chunks_parallel(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
+    bounds = chunk_bounds(n, nchunk)
     for ch in range(nchunk):
         for j in range(bounds[ch + 1], band[ch]):
             for f in range(3):
@@ -228,17 +278,58 @@ def pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, 
 
 
 @nb.njit(cache=True)
-def wall_forces(dyn, prop, frc, n, cp, opt, par):
+def worst_pair(dyn, prop, pairs, seg):
+    """Largest grain-grain overlap / smaller radius over the flat list, with its pair."""
+    wmax = 0.0
+    wi = -1
+    wj = -1
+    for c in range(seg.shape[0]):
+        for p in range(seg[c, 0], seg[c, 1]):
+            i = pairs[0, p]
+            j = pairs[1, p]
+            s = prop[RAD, i] + prop[RAD, j]
+            delta = s - math.hypot(dyn[X, i] - dyn[X, j], dyn[Y, i] - dyn[Y, j])
+            ratio = delta / min(prop[RAD, i], prop[RAD, j])
+            if ratio > wmax:
+                wmax = ratio
+                wi = i
+                wj = j
+    return wmax, wi, wj
+
+
+@nb.njit(cache=True)
+def wall_candidates(dyn, prop, n, width, skin):
+    """Grains within ``skin`` of a wall (gap between surface and wall).
+
+    Valid until the next grain-list rebuild: no grain moves more than skin/2 from its position
+    at the last build, so none moves more than ``skin`` from where it is now.
+    """
+    count = 0
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        ri = prop[RAD, i]
+        xi = dyn[X, i]
+        gap = min(dyn[Y, i], xi, width - xi) - ri
+        if gap < skin:
+            out[count] = i
+            count += 1
+    return out[:count].copy()
+
+
+@nb.njit(cache=True)
+def wall_forces(dyn, prop, frc, wl, cp, opt, par):
     """Flat walls of infinite mass at x = 0, x = width and the floor y = 0 (no lid).
 
-    Returns the largest overlap/radius and the grain index where it occurs.
+    Only the candidates ``wl`` (:func:`wall_candidates`) are checked. Returns the largest
+    overlap/radius and the grain index where it occurs.
     """
     clamp = opt[OPT_CLAMP] == 1
     model = opt[OPT_FRICTION]
     width = par[PAR_WIDTH]
     wmax = 0.0
     wi = -1
-    for i in range(n):
+    for m in range(wl.shape[0]):
+        i = wl[m]
         ri = prop[RAD, i]
         xi = dyn[X, i]
         yi = dyn[Y, i]
@@ -369,21 +460,18 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
 
 @nb.njit(cache=True)
 def compute_forces(
-    dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
-    worst, worst_i, worst_j, diag,
+    dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
+    excess, diag,
 ):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check)."""
-    pair_forces(dyn, prop, frc, nbr, nnb, buf, n, cp, opt, par, worst, worst_i, worst_j)
+    pair_forces(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess)
     wmax = 0.0
     wa = -1
     wb = -1
-    for c in range(worst.shape[0]):
-        if worst[c] > wmax:
-            wmax = worst[c]
-            wa = worst_i[c]
-            wb = worst_j[c]
+    if excess.max() > 0.0:
+        wmax, wa, wb = worst_pair(dyn, prop, pairs, seg)
     if opt[OPT_WALLS] == 1:
-        wv, wwi = wall_forces(dyn, prop, frc, n, cp, opt, par)
+        wv, wwi = wall_forces(dyn, prop, frc, wl, cp, opt, par)
         if wv > wmax:
             wmax = wv
             wa = wwi
@@ -449,6 +537,72 @@ def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
         bad[ch] = flag
 
 
+@nb.njit(cache=True, parallel=True)
+def _kick_kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
+    """:func:`_kick` of the last step fused with :func:`_kick_drift` of the next (one pass).
+
+    The same operations in the same order as the two separate passes, so a run is bitwise
+    the same however it is split into :func:`advance` calls. The speed check is on the
+    synchronised velocity, as in :func:`_kick`.
+    """
+    half = 0.5 * dt
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        dmax = 0.0
+        flag = -1
+        for i in range(bounds[ch], bounds[ch + 1]):
+            inv_m = prop[INV_M, i]
+            inv_i = prop[INV_I, i]
+            vxi = dyn[VX, i] + half * frc[FX, i] * inv_m
+            vyi = dyn[VY, i] + half * (frc[FY, i] * inv_m - g)
+            wsp = dyn[W, i] + half * frc[TQ, i] * inv_i
+            s2 = vxi * vxi + vyi * vyi
+            if not (s2 <= vmax2) and flag < 0:
+                flag = i
+            vxi = vxi + half * frc[FX, i] * inv_m
+            vyi = vyi + half * (frc[FY, i] * inv_m - g)
+            dyn[W, i] = wsp + half * frc[TQ, i] * inv_i
+            dyn[VX, i] = vxi
+            dyn[VY, i] = vyi
+            xi = dyn[X, i] + dt * vxi
+            yi = dyn[Y, i] + dt * vyi
+            dyn[X, i] = xi
+            dyn[Y, i] = yi
+            ddx = xi - ref[0, i]
+            ddy = yi - ref[1, i]
+            d2 = ddx * ddx + ddy * ddy
+            if d2 > dmax:
+                dmax = d2
+        disp[ch] = dmax
+        bad[ch] = flag
+
+
+@nb.njit(cache=True)
+def _undo_kick_drift(dyn, prop, frc, n, dt, g):
+    """Take back the drift and first half kick of a step (to report a failure in place)."""
+    half = 0.5 * dt
+    for i in range(n):
+        dyn[X, i] -= dt * dyn[VX, i]
+        dyn[Y, i] -= dt * dyn[VY, i]
+        inv_m = prop[INV_M, i]
+        dyn[VX, i] -= half * frc[FX, i] * inv_m
+        dyn[VY, i] -= half * (frc[FY, i] * inv_m - g)
+        dyn[W, i] -= half * frc[TQ, i] * prop[INV_I, i]
+
+
+@nb.njit(cache=True)
+def _first_bad(dyn, bad, diag):
+    """NONFINITE with its diagnostics if a chunk flagged a grain, else OK."""
+    for c in range(bad.shape[0]):
+        if bad[c] >= 0:
+            b = bad[c]
+            diag[D_I] = b
+            diag[D_J] = -1
+            diag[D_VALUE] = math.sqrt(dyn[VX, b] ** 2 + dyn[VY, b] ** 2)
+            return NONFINITE
+    return OK
+
+
 @nb.njit(cache=True)
 def _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp):
     """Rebuild the intruder's candidate list; remember where and how far grains had moved."""
@@ -473,14 +627,15 @@ def _fail(status, step, diag, ids):
 
 @nb.njit(cache=True)
 def advance(
-    dyn, prop, frc, ids, ref, nbr, nnb, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    dyn, prop, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
     stats, diag, nsteps, init,
 ):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
     ``init`` rebuilds the lists and computes the forces first (needed after any change of the
-    state from outside). Returns ``(status, steps_done, nbr)``; ``nbr`` may be a new, larger
-    array. On a blow-up the state is left at the failing step and ``diag`` describes it.
+    state from outside). Returns ``(status, steps_done, pairs)``; ``pairs`` may be a
+    new, larger array. On a blow-up the state is left at the failing step and ``diag``
+    describes it.
     """
     n = dyn.shape[1]
     nchunk = buf.shape[0]
@@ -490,62 +645,75 @@ def advance(
     iskin = par[PAR_ISKIN]
     r_max = par[PAR_R_MAX]
     reach = par[PAR_IREACH]
+    width = par[PAR_WIDTH]
     vmax2 = par[PAR_MAX_SPEED] ** 2
     has_intruder = opt[OPT_INTRUDER] == 1
-    worst = np.zeros(nchunk)
-    worst_i = np.full(nchunk, -1, dtype=np.int64)
-    worst_j = np.full(nchunk, -1, dtype=np.int64)
+    has_walls = opt[OPT_WALLS] == 1
+    excess = np.zeros(nchunk)
     disp = np.zeros(nchunk)
     bad = np.full(nchunk, -1, dtype=np.int64)
     ilist = np.empty(0, dtype=np.int64)
+    wl = np.empty(0, dtype=np.int64)
     maxdisp = 0.0
     if init:
-        nbr = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk)
+        pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
         stats[S_REBUILDS] += 1
     else:
         for i in range(n):
             ddx = dyn[X, i] - ref[0, i]
             ddy = dyn[Y, i] - ref[1, i]
             maxdisp = max(maxdisp, math.sqrt(ddx * ddx + ddy * ddy))
+    if has_walls:
+        wl = wall_candidates(dyn, prop, n, width, skin)
     if has_intruder:
         ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
-    # step -1 (only with init) computes the forces of the current state, nothing else
-    for step in range(-1 if init else 0, nsteps):
-        if step >= 0:
-            _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp)
-            ist[I_X] += dt * ist[I_VX]
-            ist[I_Y] += dt * ist[I_VY]
-            maxdisp = math.sqrt(disp.max())
-            if 2.0 * maxdisp > skin:
-                nbr = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk)
-                stats[S_REBUILDS] += 1
-                maxdisp = 0.0
-                if has_intruder:
-                    ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, 0.0)
-            elif has_intruder:
-                moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
-                if moved + maxdisp + ist[I_DISP0] > iskin:
-                    ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
+    if init:
+        # forces of the current state, nothing else
         status = compute_forces(
-            dyn, prop, frc, nbr, nnb, buf, ilist, prims, ist, n, cp, opt, par, acc, faces,
-            prof, worst, worst_i, worst_j, diag,
+            dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            faces, prof, excess, diag,
         )  # fmt: skip
-        if step < 0:
+        if status != OK:
+            return _fail(status, 0, diag, ids), 0, pairs
+    # the second half kick of a step is fused with the first of the next (pending)
+    pending = False
+    for step in range(nsteps):
+        if pending:
+            _kick_kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
+            status = _first_bad(dyn, bad, diag)
             if status != OK:
-                return _fail(status, 0, diag, ids), 0, nbr
-            continue
-        _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
-        if status == OK:
-            for c in range(nchunk):
-                if bad[c] >= 0:
-                    b = bad[c]
-                    status = NONFINITE
-                    diag[D_I] = b
-                    diag[D_J] = -1
-                    diag[D_VALUE] = math.sqrt(dyn[VX, b] ** 2 + dyn[VY, b] ** 2)
-                    break
+                _undo_kick_drift(dyn, prop, frc, n, dt, g)
+                return _fail(status, step, diag, ids), step, pairs
+        else:
+            _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp)
+        ist[I_X] += dt * ist[I_VX]
+        ist[I_Y] += dt * ist[I_VY]
+        maxdisp = math.sqrt(disp.max())
+        if 2.0 * maxdisp > skin:
+            pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
+            stats[S_REBUILDS] += 1
+            maxdisp = 0.0
+            if has_walls:
+                wl = wall_candidates(dyn, prop, n, width, skin)
+            if has_intruder:
+                ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, 0.0)
+        elif has_intruder:
+            moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
+            if moved + maxdisp + ist[I_DISP0] > iskin:
+                ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
+        status = compute_forces(
+            dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            faces, prof, excess, diag,
+        )  # fmt: skip
         stats[S_STEPS] += 1
         if status != OK:
-            return _fail(status, step + 1, diag, ids), step + 1, nbr
-    stats[S_CAPACITY] = nbr.shape[1]
-    return OK, nsteps, nbr
+            _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
+            return _fail(status, step + 1, diag, ids), step + 1, pairs
+        pending = True
+    if pending:
+        _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
+        status = _first_bad(dyn, bad, diag)
+        if status != OK:
+            return _fail(status, nsteps, diag, ids), nsteps, pairs
+    stats[S_CAPACITY] = pairs.shape[1]
+    return OK, nsteps, pairs

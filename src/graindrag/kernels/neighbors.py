@@ -2,8 +2,10 @@
 
 At each rebuild the grains are re-sorted by cell (row-major), so neighbours in space are
 neighbours in memory; then a half list with skin is built in parallel over fixed chunks of
-grains (no write races: grain i only writes its own row). The list reports overflow of its
-fixed row capacity instead of truncating; the caller grows it and rebuilds.
+grains, as a flat list of pairs (i, j) per chunk (no write races: a chunk writes only its
+own region). The force loop runs over that flat list: one loop over all pairs has no
+per-row loop exits to mispredict and can be split into SIMD-friendly blocks. The list
+reports overflow of its capacity instead of truncating; the caller grows it and rebuilds.
 """
 
 from __future__ import annotations
@@ -113,26 +115,32 @@ def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
 
 
 @nb.njit(cache=True, parallel=True)
-def build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk):
-    """Fill ``nbr[i, :nnb[i]]`` with grains j > i within r_i + r_j + skin.
+def build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk):
+    """Fill the flat half list: pairs (i, j > i) within r_i + r_j + skin, by chunk of grains.
 
-    Requires grains sorted by :func:`sort_by_cell`. Returns the largest row length needed;
-    if it exceeds ``nbr.shape[1]`` the rows are incomplete and the caller must grow and retry.
+    Chunk c (grains ``bounds[c]:bounds[c+1]``) owns the slots from ``bounds[c] * per`` with
+    ``per = pairs.shape[1] // n`` slots per grain, and writes its pairs there in order of i;
+    ``seg[c] = (first, end)``. Requires grains sorted by :func:`sort_by_cell`. Returns the
+    slots per grain the fullest chunk needed; if that exceeds ``per`` the list is incomplete
+    and the caller must grow ``pairs`` and retry.
     """
-    cap = nbr.shape[1]
+    per = pairs.shape[1] // max(n, 1)
     x = dyn[X]
     y = dyn[Y]
     r = prop[RAD]
     bounds = chunk_bounds(n, nchunk)
     need = np.zeros(nchunk, dtype=np.int64)
     for ch in nb.prange(nchunk):
-        worst = 0
-        for i in range(bounds[ch], bounds[ch + 1]):
+        lo = bounds[ch]
+        hi = bounds[ch + 1]
+        first = lo * per
+        last = hi * per - 1  # scratch slot for the branch-free writes
+        pos = first
+        for i in range(lo, hi):
             xi = x[i]
             yi = y[i]
             ri = r[i]
             cx, cy = cell_of(xi, yi, x0, y0, csx, csy, nx, ny)
-            cnt = 0
             ex0 = max(cx - 1, 0)
             ex1 = min(cx + 1, nx - 1)
             for ey in range(max(cy - 1, 0), min(cy + 2, ny)):
@@ -142,32 +150,30 @@ def build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nn
                     dx = xi - x[j]
                     dy = yi - y[j]
                     cut = ri + r[j] + skin
-                    if dx * dx + dy * dy < cut * cut:
-                        if cnt < cap:
-                            nbr[i, cnt] = j
-                        cnt += 1
-            nnb[i] = min(cnt, cap)
-            if cnt > worst:
-                worst = cnt
-        need[ch] = worst
+                    # branch-free: always write, advance only when j is inside the cut
+                    slot = min(pos, last)
+                    pairs[0, slot] = i
+                    pairs[1, slot] = j
+                    pos += dx * dx + dy * dy < cut * cut
+        seg[ch, 0] = first
+        seg[ch, 1] = min(pos, last)
+        need[ch] = (pos - first + 1 + (hi - lo) - 1) // max(hi - lo, 1)
     return need.max()
 
 
 @nb.njit(cache=True)
-def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, nbr, nnb, nchunk):
-    """Re-sort by cell and rebuild the half list; grows ``nbr`` on overflow and returns it."""
+def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk):
+    """Re-sort by cell and rebuild the flat half list; returns ``pairs``, grown if needed."""
     cell_min = 2.0 * r_max + skin
     x0, y0, csx, csy, nx, ny = cell_grid(dyn, n, cell_min)
     start = sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk)
-    need = build_half_list(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk)
-    while need > nbr.shape[1]:
-        nbr = np.empty((n, int(math.ceil(need * 1.25)) + 1), dtype=nbr.dtype)
-        need = build_half_list(
-            dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, nbr, nnb, nchunk
-        )
+    need = build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
+    while need > pairs.shape[1] // max(n, 1):
+        pairs = np.empty((2, max(n, 1) * int(math.ceil(need * 1.25))), dtype=pairs.dtype)
+        need = build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
     ref[0, :n] = dyn[X, :n]
     ref[1, :n] = dyn[Y, :n]
-    return nbr
+    return pairs
 
 
 @nb.njit(cache=True)
