@@ -145,6 +145,7 @@ class Simulation:
         self.time = 0.0
         n = state.n
         self.frc = np.zeros((N_FRC, n))
+        self.pk = np.zeros((n, engine.PK_WIDTH))  # packed copy for the pair loop, not state
         self.ref = np.zeros((2, n))
         self.pairs = np.zeros((2, 6 * max(n, 1)), dtype=np.int32)  # flat half list (i, j)
         self.seg = np.zeros((self.threads, 2), dtype=np.int64)  # each chunk's pair range
@@ -278,6 +279,7 @@ class Simulation:
         status, done, self.pairs = engine.advance(
             self.state.dyn,
             self.state.prop,
+            self.pk,
             self.frc,
             self.state.ids,
             self.ref,

@@ -104,6 +104,17 @@ OPT_WALLS = 2  # 1: walls present
 OPT_INTRUDER = 3  # 1: intruder present
 N_OPT = 4
 
+# Columns of the packed per-grain copy ``pk`` (n, PK_WIDTH) the pair loop gathers from: one
+# 64-byte row per grain, so a partner's data is one cache line instead of six. It is
+# written by the drift passes and refreshed after each re-sort; it is never state.
+PK_X = 0
+PK_Y = 1
+PK_VX = 2
+PK_VY = 3
+PK_RW = 4  # radius * spin
+PK_R = 5
+PK_WIDTH = 8
+
 
 @nb.njit(cache=True, inline="always")
 def _body_contact(delta, nx, ny, vrx, vry, w, lever, cp, row, clamp, model):
@@ -134,7 +145,7 @@ _PAIR_JIT = dict(
 
 
 @nb.njit(inline="always", **_PAIR_JIT)
-def _pair_chunk(dyn, prop, frc, pairs, p0, p1, hi, halo, cp, opt, par):
+def _pair_chunk(pk, frc, pairs, p0, p1, hi, halo, cp, opt, par):
     """Forces of the pairs ``p0:p1`` (first members below ``hi``); returns (band top, excess).
 
     Each block of pairs is done in three loops: gather the pair data into small contiguous
@@ -149,12 +160,6 @@ def _pair_chunk(dyn, prop, frc, pairs, p0, p1, hi, halo, cp, opt, par):
     mu = cp[GRAIN_GRAIN, MU]
     gamma_t = cp[GRAIN_GRAIN, GAMMA_T]
     limit = par[PAR_MAX_OVERLAP]
-    x = dyn[X]
-    y = dyn[Y]
-    vx = dyn[VX]
-    vy = dyn[VY]
-    w = dyn[W]
-    r = prop[RAD]
     fxa = frc[FX]
     fya = frc[FY]
     tqa = frc[TQ]
@@ -179,13 +184,13 @@ def _pair_chunk(dyn, prop, frc, pairs, p0, p1, hi, halo, cp, opt, par):
         for q in range(m):
             i = pi[b0 + q]
             j = pj[b0 + q]
-            gdx[q] = x[i] - x[j]
-            gdy[q] = y[i] - y[j]
-            gri[q] = r[i]
-            grj[q] = r[j]
-            gvx[q] = vx[i] - vx[j]
-            gvy[q] = vy[i] - vy[j]
-            grw[q] = r[i] * w[i] + r[j] * w[j]
+            gdx[q] = pk[i, PK_X] - pk[j, PK_X]
+            gdy[q] = pk[i, PK_Y] - pk[j, PK_Y]
+            gri[q] = pk[i, PK_R]
+            grj[q] = pk[j, PK_R]
+            gvx[q] = pk[i, PK_VX] - pk[j, PK_VX]
+            gvy[q] = pk[i, PK_VY] - pk[j, PK_VY]
+            grw[q] = pk[i, PK_RW] + pk[j, PK_RW]
         for q in range(m):
             dx = gdx[q]
             dy = gdy[q]
@@ -235,7 +240,7 @@ def _pair_chunk(dyn, prop, frc, pairs, p0, p1, hi, halo, cp, opt, par):
 
 
 @nb.njit(parallel=True, **_PAIR_JIT)
-def _pair_chunks_parallel(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
+def _pair_chunks_parallel(pk, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
     """One thread per chunk of :func:`pair_forces`."""
     nchunk = buf.shape[0]
     bounds = chunk_bounds(n, nchunk)
@@ -244,15 +249,16 @@ def _pair_chunks_parallel(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, exce
         hi = bounds[ch + 1]
         frc[:, lo:hi] = 0.0
         band[ch], excess[ch] = _pair_chunk(
-            dyn, prop, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
+            pk, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
         )
 
 
 @nb.njit(**_PAIR_JIT)
-def pair_forces(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess):
+def pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess):
     """Grain-grain contact forces of the flat half list, into ``frc`` (overwritten).
 
-    Grains are split into fixed contiguous chunks, one per thread; chunk c's pairs are
+    Grain data come from the packed copy ``pk`` (see ``PK_X``). Grains are split into fixed
+    contiguous chunks, one per thread; chunk c's pairs are
     ``pairs[:, seg[c, 0]:seg[c, 1]]``. A chunk writes ``frc`` only inside its own index range;
     a partner j beyond it goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
     afterwards in chunk order. No races, and results depend on the chunk count only.
@@ -265,10 +271,10 @@ def pair_forces(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess):
     if nchunk == 1:
         frc[:, :n] = 0.0
         band[0], excess[0] = _pair_chunk(
-            dyn, prop, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
+            pk, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
         )
         return
-    _pair_chunks_parallel(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
+    _pair_chunks_parallel(pk, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
     bounds = chunk_bounds(n, nchunk)
     for ch in range(nchunk):
         for j in range(bounds[ch + 1], band[ch]):
@@ -460,11 +466,11 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
 
 @nb.njit(cache=True)
 def compute_forces(
-    dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
+    dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
     excess, diag,
 ):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check)."""
-    pair_forces(dyn, prop, frc, pairs, seg, buf, n, cp, opt, par, excess)
+    pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess)
     wmax = 0.0
     wa = -1
     wb = -1
@@ -491,9 +497,30 @@ def compute_forces(
     return OK
 
 
+@nb.njit(cache=True, inline="always")
+def _pack_row(pk, i, xi, yi, vxi, vyi, wsp, ri):
+    """Write grain i's row of the packed copy."""
+    pk[i, PK_X] = xi
+    pk[i, PK_Y] = yi
+    pk[i, PK_VX] = vxi
+    pk[i, PK_VY] = vyi
+    pk[i, PK_RW] = ri * wsp
+    pk[i, PK_R] = ri
+
+
 @nb.njit(cache=True, parallel=True)
-def _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp):
-    """Half kick then drift; per-chunk max squared displacement since the list build."""
+def pack(dyn, prop, pk, n, nchunk):
+    """Refresh the packed copy from dyn and prop (after a re-sort or a change from outside)."""
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        for i in range(bounds[ch], bounds[ch + 1]):
+            _pack_row(pk, i, dyn[X, i], dyn[Y, i], dyn[VX, i], dyn[VY, i], dyn[W, i], prop[RAD, i])
+
+
+@nb.njit(cache=True, parallel=True)
+def _kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp):
+    """Half kick then drift, into dyn and pk; per-chunk max squared displacement since the
+    list build."""
     half = 0.5 * dt
     bounds = chunk_bounds(n, nchunk)
     for ch in nb.prange(nchunk):
@@ -502,13 +529,15 @@ def _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp):
             inv_m = prop[INV_M, i]
             vxi = dyn[VX, i] + half * frc[FX, i] * inv_m
             vyi = dyn[VY, i] + half * (frc[FY, i] * inv_m - g)
-            dyn[W, i] += half * frc[TQ, i] * prop[INV_I, i]
+            wsp = dyn[W, i] + half * frc[TQ, i] * prop[INV_I, i]
+            dyn[W, i] = wsp
             dyn[VX, i] = vxi
             dyn[VY, i] = vyi
             xi = dyn[X, i] + dt * vxi
             yi = dyn[Y, i] + dt * vyi
             dyn[X, i] = xi
             dyn[Y, i] = yi
+            _pack_row(pk, i, xi, yi, vxi, vyi, wsp, prop[RAD, i])
             ddx = xi - ref[0, i]
             ddy = yi - ref[1, i]
             d2 = ddx * ddx + ddy * ddy
@@ -538,7 +567,7 @@ def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
 
 
 @nb.njit(cache=True, parallel=True)
-def _kick_kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
+def _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
     """:func:`_kick` of the last step fused with :func:`_kick_drift` of the next (one pass).
 
     The same operations in the same order as the two separate passes, so a run is bitwise
@@ -561,13 +590,15 @@ def _kick_kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
                 flag = i
             vxi = vxi + half * frc[FX, i] * inv_m
             vyi = vyi + half * (frc[FY, i] * inv_m - g)
-            dyn[W, i] = wsp + half * frc[TQ, i] * inv_i
+            wsp = wsp + half * frc[TQ, i] * inv_i
+            dyn[W, i] = wsp
             dyn[VX, i] = vxi
             dyn[VY, i] = vyi
             xi = dyn[X, i] + dt * vxi
             yi = dyn[Y, i] + dt * vyi
             dyn[X, i] = xi
             dyn[Y, i] = yi
+            _pack_row(pk, i, xi, yi, vxi, vyi, wsp, prop[RAD, i])
             ddx = xi - ref[0, i]
             ddy = yi - ref[1, i]
             d2 = ddx * ddx + ddy * ddy
@@ -627,7 +658,7 @@ def _fail(status, step, diag, ids):
 
 @nb.njit(cache=True)
 def advance(
-    dyn, prop, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    dyn, prop, pk, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
     stats, diag, nsteps, init,
 ):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
@@ -658,6 +689,7 @@ def advance(
     if init:
         pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
         stats[S_REBUILDS] += 1
+        pack(dyn, prop, pk, n, nchunk)
     else:
         for i in range(n):
             ddx = dyn[X, i] - ref[0, i]
@@ -670,7 +702,7 @@ def advance(
     if init:
         # forces of the current state, nothing else
         status = compute_forces(
-            dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
         if status != OK:
@@ -679,19 +711,20 @@ def advance(
     pending = False
     for step in range(nsteps):
         if pending:
-            _kick_kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
+            _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
             status = _first_bad(dyn, bad, diag)
             if status != OK:
                 _undo_kick_drift(dyn, prop, frc, n, dt, g)
                 return _fail(status, step, diag, ids), step, pairs
         else:
-            _kick_drift(dyn, prop, frc, ref, n, dt, g, nchunk, disp)
+            _kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp)
         ist[I_X] += dt * ist[I_VX]
         ist[I_Y] += dt * ist[I_VY]
         maxdisp = math.sqrt(disp.max())
         if 2.0 * maxdisp > skin:
             pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
             stats[S_REBUILDS] += 1
+            pack(dyn, prop, pk, n, nchunk)
             maxdisp = 0.0
             if has_walls:
                 wl = wall_candidates(dyn, prop, n, width, skin)
@@ -702,7 +735,7 @@ def advance(
             if moved + maxdisp + ist[I_DISP0] > iskin:
                 ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
         status = compute_forces(
-            dyn, prop, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
         stats[S_STEPS] += 1

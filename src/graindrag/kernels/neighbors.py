@@ -70,21 +70,19 @@ def cell_of(xi: float, yi: float, x0: float, y0: float, csx: float, csy: float, 
     return cx, cy
 
 
-@nb.njit(cache=True, parallel=True)
-def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
-    """Counting-sort the grains by cell (stable), permute every field; return cell starts."""
+@nb.njit(cache=True)
+def _cell_permutation(dyn, n, x0, y0, csx, csy, nx, ny):
+    """Stable counting sort of the grains by cell: (perm, cell starts)."""
     ncell = nx * ny
     cell = np.empty(n, dtype=np.int64)
     x = dyn[X]
     y = dyn[Y]
-    bounds = chunk_bounds(n, nchunk)
-    for ch in nb.prange(nchunk):
-        for i in range(bounds[ch], bounds[ch + 1]):
-            cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
-            cell[i] = cy * nx + cx
     start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
-        start[cell[i] + 1] += 1
+        cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
+        c = cy * nx + cx
+        cell[i] = c
+        start[c + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
@@ -93,24 +91,30 @@ def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
         c = cell[i]
         perm[fill[c]] = i
         fill[c] += 1
-    tmp_d = np.empty((N_DYN, n))
-    tmp_p = np.empty((N_PROP, n))
-    tmp_id = np.empty(n, dtype=ids.dtype)
-    for ch in nb.prange(nchunk):
-        for k in range(bounds[ch], bounds[ch + 1]):
-            src = perm[k]
-            for f in range(N_DYN):
-                tmp_d[f, k] = dyn[f, src]
-            for f in range(N_PROP):
-                tmp_p[f, k] = prop[f, src]
-            tmp_id[k] = ids[src]
-    for ch in nb.prange(nchunk):
-        for k in range(bounds[ch], bounds[ch + 1]):
-            for f in range(N_DYN):
-                dyn[f, k] = tmp_d[f, k]
-            for f in range(N_PROP):
-                prop[f, k] = tmp_p[f, k]
-            ids[k] = tmp_id[k]
+    return perm, start
+
+
+@nb.njit(cache=True, parallel=True)
+def _permute_rows(dyn, prop, perm, n):
+    """Apply ``perm`` to every row of dyn and prop, one row per task (gather, copy back)."""
+    nrow = N_DYN + N_PROP
+    scratch = np.empty((nrow, n))
+    for f in nb.prange(nrow):
+        row = dyn[f] if f < N_DYN else prop[f - N_DYN]
+        tmp = scratch[f]
+        for k in range(n):
+            tmp[k] = row[perm[k]]
+        for k in range(n):
+            row[k] = tmp[k]
+
+
+@nb.njit(cache=True)
+def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny):
+    """Counting-sort the grains by cell (stable), permute every field; return cell starts."""
+    perm, start = _cell_permutation(dyn, n, x0, y0, csx, csy, nx, ny)
+    _permute_rows(dyn, prop, perm, n)
+    tmp_id = ids[perm]
+    ids[:n] = tmp_id
     return start
 
 
@@ -166,7 +170,7 @@ def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk):
     """Re-sort by cell and rebuild the flat half list; returns ``pairs``, grown if needed."""
     cell_min = 2.0 * r_max + skin
     x0, y0, csx, csy, nx, ny = cell_grid(dyn, n, cell_min)
-    start = sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny, nchunk)
+    start = sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny)
     need = build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
     while need > pairs.shape[1] // max(n, 1):
         pairs = np.empty((2, max(n, 1) * int(math.ceil(need * 1.25))), dtype=pairs.dtype)
