@@ -40,6 +40,7 @@ from .kernels.layout import (
     N_ACC,
     N_DIAG,
     N_FRC,
+    N_G,
     N_IST,
     N_PROF,
     N_STATS,
@@ -145,7 +146,7 @@ class Simulation:
         self.time = 0.0
         n = state.n
         self.frc = np.zeros((N_FRC, n))
-        self.pk = np.zeros((n, engine.PK_WIDTH))  # packed copy for the pair loop, not state
+        self.rows = np.zeros((n, N_G))  # the engine's per-grain working copy (not state)
         self.ref = np.zeros((2, n))
         self.pairs = np.zeros((2, 6 * max(n, 1)), dtype=np.int32)  # flat half list (i, j)
         self.seg = np.zeros((self.threads, 2), dtype=np.int64)  # each chunk's pair range
@@ -279,7 +280,7 @@ class Simulation:
         status, done, self.pairs = engine.advance(
             self.state.dyn,
             self.state.prop,
-            self.pk,
+            self.rows,
             self.frc,
             self.state.ids,
             self.ref,

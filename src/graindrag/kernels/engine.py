@@ -56,6 +56,14 @@ from .layout import (
     D_VALUE,
     FX,
     FY,
+    G_INV_I,
+    G_INV_M,
+    G_R,
+    G_VX,
+    G_VY,
+    G_W,
+    G_X,
+    G_Y,
     I_DISP0,
     I_VX,
     I_VY,
@@ -63,25 +71,19 @@ from .layout import (
     I_XREF,
     I_Y,
     I_YREF,
-    INV_I,
-    INV_M,
+    N_DYN,
+    N_G,
     NONFINITE,
     OK,
     OVERLAP_BLOWUP,
     P_FX,
     P_FY,
     P_N,
-    RAD,
     S_CAPACITY,
     S_INTRUDER_REBUILDS,
     S_REBUILDS,
     S_STEPS,
     TQ,
-    VX,
-    VY,
-    W,
-    X,
-    Y,
 )
 from .neighbors import build_intruder_list, chunk_bounds, rebuild_grain_list
 
@@ -103,17 +105,6 @@ OPT_FRICTION = 1  # contact.COULOMB or contact.REGULARIZED
 OPT_WALLS = 2  # 1: walls present
 OPT_INTRUDER = 3  # 1: intruder present
 N_OPT = 4
-
-# Columns of the packed per-grain copy ``pk`` (n, PK_WIDTH) the pair loop gathers from: one
-# 64-byte row per grain, so a partner's data is one cache line instead of six. It is
-# written by the drift passes and refreshed after each re-sort; it is never state.
-PK_X = 0
-PK_Y = 1
-PK_VX = 2
-PK_VY = 3
-PK_RW = 4  # radius * spin
-PK_R = 5
-PK_WIDTH = 8
 
 
 @nb.njit(cache=True, inline="always")
@@ -144,8 +135,8 @@ _PAIR_JIT = dict(
 )
 
 
-@nb.njit(inline="always", **_PAIR_JIT)
-def _pair_chunk(pk, frc, pairs, p0, p1, hi, halo, cp, opt, par):
+@nb.njit(**_PAIR_JIT)
+def _pair_chunk(gr, frc, pairs, p0, p1, hi, halo, cp, opt, par):
     """Forces of the pairs ``p0:p1`` (first members below ``hi``); returns (band top, excess).
 
     Each block of pairs is done in three loops: gather the pair data into small contiguous
@@ -184,13 +175,13 @@ def _pair_chunk(pk, frc, pairs, p0, p1, hi, halo, cp, opt, par):
         for q in range(m):
             i = pi[b0 + q]
             j = pj[b0 + q]
-            gdx[q] = pk[i, PK_X] - pk[j, PK_X]
-            gdy[q] = pk[i, PK_Y] - pk[j, PK_Y]
-            gri[q] = pk[i, PK_R]
-            grj[q] = pk[j, PK_R]
-            gvx[q] = pk[i, PK_VX] - pk[j, PK_VX]
-            gvy[q] = pk[i, PK_VY] - pk[j, PK_VY]
-            grw[q] = pk[i, PK_RW] + pk[j, PK_RW]
+            gdx[q] = gr[i, G_X] - gr[j, G_X]
+            gdy[q] = gr[i, G_Y] - gr[j, G_Y]
+            gri[q] = gr[i, G_R]
+            grj[q] = gr[j, G_R]
+            gvx[q] = gr[i, G_VX] - gr[j, G_VX]
+            gvy[q] = gr[i, G_VY] - gr[j, G_VY]
+            grw[q] = gr[i, G_R] * gr[i, G_W] + gr[j, G_R] * gr[j, G_W]
         for q in range(m):
             dx = gdx[q]
             dy = gdy[q]
@@ -240,7 +231,7 @@ def _pair_chunk(pk, frc, pairs, p0, p1, hi, halo, cp, opt, par):
 
 
 @nb.njit(parallel=True, **_PAIR_JIT)
-def _pair_chunks_parallel(pk, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
+def _pair_chunks_parallel(gr, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
     """One thread per chunk of :func:`pair_forces`."""
     nchunk = buf.shape[0]
     bounds = chunk_bounds(n, nchunk)
@@ -249,15 +240,15 @@ def _pair_chunks_parallel(pk, frc, pairs, seg, buf, n, cp, opt, par, excess, ban
         hi = bounds[ch + 1]
         frc[:, lo:hi] = 0.0
         band[ch], excess[ch] = _pair_chunk(
-            pk, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
+            gr, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
         )
 
 
 @nb.njit(**_PAIR_JIT)
-def pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess):
+def pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess):
     """Grain-grain contact forces of the flat half list, into ``frc`` (overwritten).
 
-    Grain data come from the packed copy ``pk`` (see ``PK_X``). Grains are split into fixed
+    Grain data come from the working copy ``gr`` (layout.G_X...). Grains are split into fixed
     contiguous chunks, one per thread; chunk c's pairs are
     ``pairs[:, seg[c, 0]:seg[c, 1]]``. A chunk writes ``frc`` only inside its own index range;
     a partner j beyond it goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
@@ -271,10 +262,10 @@ def pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess):
     if nchunk == 1:
         frc[:, :n] = 0.0
         band[0], excess[0] = _pair_chunk(
-            pk, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
+            gr, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
         )
         return
-    _pair_chunks_parallel(pk, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
+    _pair_chunks_parallel(gr, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
     bounds = chunk_bounds(n, nchunk)
     for ch in range(nchunk):
         for j in range(bounds[ch + 1], band[ch]):
@@ -284,7 +275,7 @@ def pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess):
 
 
 @nb.njit(cache=True)
-def worst_pair(dyn, prop, pairs, seg):
+def worst_pair(gr, pairs, seg):
     """Largest grain-grain overlap / smaller radius over the flat list, with its pair."""
     wmax = 0.0
     wi = -1
@@ -293,9 +284,9 @@ def worst_pair(dyn, prop, pairs, seg):
         for p in range(seg[c, 0], seg[c, 1]):
             i = pairs[0, p]
             j = pairs[1, p]
-            s = prop[RAD, i] + prop[RAD, j]
-            delta = s - math.hypot(dyn[X, i] - dyn[X, j], dyn[Y, i] - dyn[Y, j])
-            ratio = delta / min(prop[RAD, i], prop[RAD, j])
+            s = gr[i, G_R] + gr[j, G_R]
+            delta = s - math.hypot(gr[i, G_X] - gr[j, G_X], gr[i, G_Y] - gr[j, G_Y])
+            ratio = delta / min(gr[i, G_R], gr[j, G_R])
             if ratio > wmax:
                 wmax = ratio
                 wi = i
@@ -304,7 +295,7 @@ def worst_pair(dyn, prop, pairs, seg):
 
 
 @nb.njit(cache=True)
-def wall_candidates(dyn, prop, n, width, skin):
+def wall_candidates(gr, n, width, skin):
     """Grains within ``skin`` of a wall (gap between surface and wall).
 
     Valid until the next grain-list rebuild: no grain moves more than skin/2 from its position
@@ -313,9 +304,9 @@ def wall_candidates(dyn, prop, n, width, skin):
     count = 0
     out = np.empty(n, dtype=np.int64)
     for i in range(n):
-        ri = prop[RAD, i]
-        xi = dyn[X, i]
-        gap = min(dyn[Y, i], xi, width - xi) - ri
+        ri = gr[i, G_R]
+        xi = gr[i, G_X]
+        gap = min(gr[i, G_Y], xi, width - xi) - ri
         if gap < skin:
             out[count] = i
             count += 1
@@ -323,7 +314,7 @@ def wall_candidates(dyn, prop, n, width, skin):
 
 
 @nb.njit(cache=True)
-def wall_forces(dyn, prop, frc, wl, cp, opt, par):
+def wall_forces(gr, frc, wl, cp, opt, par):
     """Flat walls of infinite mass at x = 0, x = width and the floor y = 0 (no lid).
 
     Only the candidates ``wl`` (:func:`wall_candidates`) are checked. Returns the largest
@@ -336,12 +327,12 @@ def wall_forces(dyn, prop, frc, wl, cp, opt, par):
     wi = -1
     for m in range(wl.shape[0]):
         i = wl[m]
-        ri = prop[RAD, i]
-        xi = dyn[X, i]
-        yi = dyn[Y, i]
-        vxi = dyn[VX, i]
-        vyi = dyn[VY, i]
-        wsp = dyn[W, i]
+        ri = gr[i, G_R]
+        xi = gr[i, G_X]
+        yi = gr[i, G_Y]
+        vxi = gr[i, G_VX]
+        vyi = gr[i, G_VY]
+        wsp = gr[i, G_W]
         # floor: normal +y
         delta = ri - yi
         if delta > 0.0:
@@ -383,7 +374,7 @@ def wall_forces(dyn, prop, frc, wl, cp, opt, par):
 
 
 @nb.njit(cache=True)
-def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
+def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
     """Contacts of the candidate grains with the intruder outline; accumulate measurements.
 
     The force on the intruder is minus the sum of the forces it exerts on the grains. A
@@ -405,9 +396,9 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
     scale = 1e-12 * (1.0 + abs(ix) + abs(iy))
     for m in range(ilist.shape[0]):
         i = ilist[m]
-        rad = prop[RAD, i]
-        px = dyn[X, i] - ix
-        py = dyn[Y, i] - iy
+        rad = gr[i, G_R]
+        px = gr[i, G_X] - ix
+        py = gr[i, G_Y] - iy
         cx, cy, nx, ny, sd, k = closest_point(prims, px, py)
         delta = rad - sd
         if delta <= 0.0:
@@ -417,9 +408,9 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
             delta,
             nx,
             ny,
-            dyn[VX, i] - ivx,
-            dyn[VY, i] - ivy,
-            dyn[W, i],
+            gr[i, G_VX] - ivx,
+            gr[i, G_VY] - ivy,
+            gr[i, G_W],
             lever,
             cp,
             GRAIN_INTRUDER,
@@ -466,25 +457,25 @@ def intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof
 
 @nb.njit(cache=True)
 def compute_forces(
-    dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
+    gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
     excess, diag,
 ):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check)."""
-    pair_forces(pk, frc, pairs, seg, buf, n, cp, opt, par, excess)
+    pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess)
     wmax = 0.0
     wa = -1
     wb = -1
     if excess.max() > 0.0:
-        wmax, wa, wb = worst_pair(dyn, prop, pairs, seg)
+        wmax, wa, wb = worst_pair(gr, pairs, seg)
     if opt[OPT_WALLS] == 1:
-        wv, wwi = wall_forces(dyn, prop, frc, wl, cp, opt, par)
+        wv, wwi = wall_forces(gr, frc, wl, cp, opt, par)
         if wv > wmax:
             wmax = wv
             wa = wwi
             wb = -1
     if opt[OPT_INTRUDER] == 1:
         acc[A_STEPS] += 1.0
-        iv, iwi = intruder_forces(dyn, prop, frc, ilist, prims, ist, cp, opt, acc, faces, prof)
+        iv, iwi = intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof)
         if iv > wmax:
             wmax = iv
             wa = iwi
@@ -497,47 +488,25 @@ def compute_forces(
     return OK
 
 
-@nb.njit(cache=True, inline="always")
-def _pack_row(pk, i, xi, yi, vxi, vyi, wsp, ri):
-    """Write grain i's row of the packed copy."""
-    pk[i, PK_X] = xi
-    pk[i, PK_Y] = yi
-    pk[i, PK_VX] = vxi
-    pk[i, PK_VY] = vyi
-    pk[i, PK_RW] = ri * wsp
-    pk[i, PK_R] = ri
-
-
 @nb.njit(cache=True, parallel=True)
-def pack(dyn, prop, pk, n, nchunk):
-    """Refresh the packed copy from dyn and prop (after a re-sort or a change from outside)."""
-    bounds = chunk_bounds(n, nchunk)
-    for ch in nb.prange(nchunk):
-        for i in range(bounds[ch], bounds[ch + 1]):
-            _pack_row(pk, i, dyn[X, i], dyn[Y, i], dyn[VX, i], dyn[VY, i], dyn[W, i], prop[RAD, i])
-
-
-@nb.njit(cache=True, parallel=True)
-def _kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp):
-    """Half kick then drift, into dyn and pk; per-chunk max squared displacement since the
-    list build."""
+def _kick_drift(gr, frc, ref, n, dt, g, nchunk, disp):
+    """Half kick then drift; per-chunk max squared displacement since the list build."""
     half = 0.5 * dt
     bounds = chunk_bounds(n, nchunk)
     for ch in nb.prange(nchunk):
         dmax = 0.0
         for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = prop[INV_M, i]
-            vxi = dyn[VX, i] + half * frc[FX, i] * inv_m
-            vyi = dyn[VY, i] + half * (frc[FY, i] * inv_m - g)
-            wsp = dyn[W, i] + half * frc[TQ, i] * prop[INV_I, i]
-            dyn[W, i] = wsp
-            dyn[VX, i] = vxi
-            dyn[VY, i] = vyi
-            xi = dyn[X, i] + dt * vxi
-            yi = dyn[Y, i] + dt * vyi
-            dyn[X, i] = xi
-            dyn[Y, i] = yi
-            _pack_row(pk, i, xi, yi, vxi, vyi, wsp, prop[RAD, i])
+            inv_m = gr[i, G_INV_M]
+            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
+            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
+            wsp = gr[i, G_W] + half * frc[TQ, i] * gr[i, G_INV_I]
+            gr[i, G_W] = wsp
+            gr[i, G_VX] = vxi
+            gr[i, G_VY] = vyi
+            xi = gr[i, G_X] + dt * vxi
+            yi = gr[i, G_Y] + dt * vyi
+            gr[i, G_X] = xi
+            gr[i, G_Y] = yi
             ddx = xi - ref[0, i]
             ddy = yi - ref[1, i]
             d2 = ddx * ddx + ddy * ddy
@@ -547,19 +516,19 @@ def _kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp):
 
 
 @nb.njit(cache=True, parallel=True)
-def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
+def _kick(gr, frc, n, dt, g, nchunk, vmax2, bad):
     """Second half kick; flags the first grain per chunk with a non-finite or runaway speed."""
     half = 0.5 * dt
     bounds = chunk_bounds(n, nchunk)
     for ch in nb.prange(nchunk):
         flag = -1
         for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = prop[INV_M, i]
-            vxi = dyn[VX, i] + half * frc[FX, i] * inv_m
-            vyi = dyn[VY, i] + half * (frc[FY, i] * inv_m - g)
-            dyn[W, i] += half * frc[TQ, i] * prop[INV_I, i]
-            dyn[VX, i] = vxi
-            dyn[VY, i] = vyi
+            inv_m = gr[i, G_INV_M]
+            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
+            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
+            gr[i, G_W] += half * frc[TQ, i] * gr[i, G_INV_I]
+            gr[i, G_VX] = vxi
+            gr[i, G_VY] = vyi
             s2 = vxi * vxi + vyi * vyi
             if not (s2 <= vmax2) and flag < 0:
                 flag = i
@@ -567,7 +536,7 @@ def _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad):
 
 
 @nb.njit(cache=True, parallel=True)
-def _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
+def _kick_kick_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
     """:func:`_kick` of the last step fused with :func:`_kick_drift` of the next (one pass).
 
     The same operations in the same order as the two separate passes, so a run is bitwise
@@ -580,25 +549,24 @@ def _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad
         dmax = 0.0
         flag = -1
         for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = prop[INV_M, i]
-            inv_i = prop[INV_I, i]
-            vxi = dyn[VX, i] + half * frc[FX, i] * inv_m
-            vyi = dyn[VY, i] + half * (frc[FY, i] * inv_m - g)
-            wsp = dyn[W, i] + half * frc[TQ, i] * inv_i
+            inv_m = gr[i, G_INV_M]
+            inv_i = gr[i, G_INV_I]
+            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
+            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
+            wsp = gr[i, G_W] + half * frc[TQ, i] * inv_i
             s2 = vxi * vxi + vyi * vyi
             if not (s2 <= vmax2) and flag < 0:
                 flag = i
             vxi = vxi + half * frc[FX, i] * inv_m
             vyi = vyi + half * (frc[FY, i] * inv_m - g)
             wsp = wsp + half * frc[TQ, i] * inv_i
-            dyn[W, i] = wsp
-            dyn[VX, i] = vxi
-            dyn[VY, i] = vyi
-            xi = dyn[X, i] + dt * vxi
-            yi = dyn[Y, i] + dt * vyi
-            dyn[X, i] = xi
-            dyn[Y, i] = yi
-            _pack_row(pk, i, xi, yi, vxi, vyi, wsp, prop[RAD, i])
+            gr[i, G_W] = wsp
+            gr[i, G_VX] = vxi
+            gr[i, G_VY] = vyi
+            xi = gr[i, G_X] + dt * vxi
+            yi = gr[i, G_Y] + dt * vyi
+            gr[i, G_X] = xi
+            gr[i, G_Y] = yi
             ddx = xi - ref[0, i]
             ddy = yi - ref[1, i]
             d2 = ddx * ddx + ddy * ddy
@@ -609,36 +577,36 @@ def _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad
 
 
 @nb.njit(cache=True)
-def _undo_kick_drift(dyn, prop, frc, n, dt, g):
+def _undo_kick_drift(gr, frc, n, dt, g):
     """Take back the drift and first half kick of a step (to report a failure in place)."""
     half = 0.5 * dt
     for i in range(n):
-        dyn[X, i] -= dt * dyn[VX, i]
-        dyn[Y, i] -= dt * dyn[VY, i]
-        inv_m = prop[INV_M, i]
-        dyn[VX, i] -= half * frc[FX, i] * inv_m
-        dyn[VY, i] -= half * (frc[FY, i] * inv_m - g)
-        dyn[W, i] -= half * frc[TQ, i] * prop[INV_I, i]
+        gr[i, G_X] -= dt * gr[i, G_VX]
+        gr[i, G_Y] -= dt * gr[i, G_VY]
+        inv_m = gr[i, G_INV_M]
+        gr[i, G_VX] -= half * frc[FX, i] * inv_m
+        gr[i, G_VY] -= half * (frc[FY, i] * inv_m - g)
+        gr[i, G_W] -= half * frc[TQ, i] * gr[i, G_INV_I]
 
 
 @nb.njit(cache=True)
-def _first_bad(dyn, bad, diag):
+def _first_bad(gr, bad, diag):
     """NONFINITE with its diagnostics if a chunk flagged a grain, else OK."""
     for c in range(bad.shape[0]):
         if bad[c] >= 0:
             b = bad[c]
             diag[D_I] = b
             diag[D_J] = -1
-            diag[D_VALUE] = math.sqrt(dyn[VX, b] ** 2 + dyn[VY, b] ** 2)
+            diag[D_VALUE] = math.sqrt(gr[b, G_VX] ** 2 + gr[b, G_VY] ** 2)
             return NONFINITE
     return OK
 
 
 @nb.njit(cache=True)
-def _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp):
+def _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp):
     """Rebuild the intruder's candidate list; remember where and how far grains had moved."""
-    n = dyn.shape[1]
-    ilist = build_intruder_list(dyn, prop, n, ist[I_X], ist[I_Y], reach, iskin)
+    n = gr.shape[0]
+    ilist = build_intruder_list(gr, n, ist[I_X], ist[I_Y], reach, iskin)
     ist[I_XREF] = ist[I_X]
     ist[I_YREF] = ist[I_Y]
     ist[I_DISP0] = maxdisp
@@ -656,19 +624,61 @@ def _fail(status, step, diag, ids):
     return status
 
 
+@nb.njit(cache=True, parallel=True)
+def load_rows(dyn, prop, gr, n, nchunk):
+    """Copy the structure-of-arrays state into the engine's per-grain rows."""
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        for i in range(bounds[ch], bounds[ch + 1]):
+            for f in range(N_DYN):
+                gr[i, f] = dyn[f, i]
+            for f in range(N_G - N_DYN):
+                gr[i, N_DYN + f] = prop[f, i]
+
+
+@nb.njit(cache=True, parallel=True)
+def store_rows(gr, dyn, prop, n, nchunk):
+    """Copy the engine's per-grain rows back (prop too: a re-sort permutes it)."""
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        for i in range(bounds[ch], bounds[ch + 1]):
+            for f in range(N_DYN):
+                dyn[f, i] = gr[i, f]
+            for f in range(N_G - N_DYN):
+                prop[f, i] = gr[i, N_DYN + f]
+
+
 @nb.njit(cache=True)
 def advance(
-    dyn, prop, pk, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    dyn, prop, gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
     stats, diag, nsteps, init,
 ):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
-    ``init`` rebuilds the lists and computes the forces first (needed after any change of the
-    state from outside). Returns ``(status, steps_done, pairs)``; ``pairs`` may be a
-    new, larger array. On a blow-up the state is left at the failing step and ``diag``
+    The loop works on ``gr``, loaded from ``dyn`` and ``prop`` at the start and stored back
+    before returning. ``init`` rebuilds the lists and computes the forces first (needed after
+    any change of the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs``
+    may be a new, larger array. On a blow-up the state is left at the failing step and ``diag``
     describes it.
     """
-    n = dyn.shape[1]
+    n = gr.shape[0]
+    nchunk = buf.shape[0]
+    load_rows(dyn, prop, gr, n, nchunk)
+    status, done, pairs = _steps(
+        gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+        stats, diag, nsteps, init,
+    )  # fmt: skip
+    store_rows(gr, dyn, prop, n, nchunk)
+    return status, done, pairs
+
+
+@nb.njit(cache=True)
+def _steps(
+    gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    stats, diag, nsteps, init,
+):  # fmt: skip
+    """The step loop of :func:`advance`, on the working copy ``gr``."""
+    n = gr.shape[0]
     nchunk = buf.shape[0]
     dt = par[PAR_DT]
     g = par[PAR_G]
@@ -687,22 +697,21 @@ def advance(
     wl = np.empty(0, dtype=np.int64)
     maxdisp = 0.0
     if init:
-        pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
+        pairs = rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk)
         stats[S_REBUILDS] += 1
-        pack(dyn, prop, pk, n, nchunk)
     else:
         for i in range(n):
-            ddx = dyn[X, i] - ref[0, i]
-            ddy = dyn[Y, i] - ref[1, i]
+            ddx = gr[i, G_X] - ref[0, i]
+            ddy = gr[i, G_Y] - ref[1, i]
             maxdisp = max(maxdisp, math.sqrt(ddx * ddx + ddy * ddy))
     if has_walls:
-        wl = wall_candidates(dyn, prop, n, width, skin)
+        wl = wall_candidates(gr, n, width, skin)
     if has_intruder:
-        ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
+        ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
     if init:
         # forces of the current state, nothing else
         status = compute_forces(
-            dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
         if status != OK:
@@ -711,41 +720,40 @@ def advance(
     pending = False
     for step in range(nsteps):
         if pending:
-            _kick_kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
-            status = _first_bad(dyn, bad, diag)
+            _kick_kick_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
+            status = _first_bad(gr, bad, diag)
             if status != OK:
-                _undo_kick_drift(dyn, prop, frc, n, dt, g)
+                _undo_kick_drift(gr, frc, n, dt, g)
                 return _fail(status, step, diag, ids), step, pairs
         else:
-            _kick_drift(dyn, prop, pk, frc, ref, n, dt, g, nchunk, disp)
+            _kick_drift(gr, frc, ref, n, dt, g, nchunk, disp)
         ist[I_X] += dt * ist[I_VX]
         ist[I_Y] += dt * ist[I_VY]
         maxdisp = math.sqrt(disp.max())
         if 2.0 * maxdisp > skin:
-            pairs = rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk)
+            pairs = rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk)
             stats[S_REBUILDS] += 1
-            pack(dyn, prop, pk, n, nchunk)
             maxdisp = 0.0
             if has_walls:
-                wl = wall_candidates(dyn, prop, n, width, skin)
+                wl = wall_candidates(gr, n, width, skin)
             if has_intruder:
-                ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, 0.0)
+                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
         elif has_intruder:
             moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
             if moved + maxdisp + ist[I_DISP0] > iskin:
-                ilist = _intruder_candidates(dyn, prop, ist, stats, reach, iskin, maxdisp)
+                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
         status = compute_forces(
-            dyn, prop, pk, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
         stats[S_STEPS] += 1
         if status != OK:
-            _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
+            _kick(gr, frc, n, dt, g, nchunk, vmax2, bad)
             return _fail(status, step + 1, diag, ids), step + 1, pairs
         pending = True
     if pending:
-        _kick(dyn, prop, frc, n, dt, g, nchunk, vmax2, bad)
-        status = _first_bad(dyn, bad, diag)
+        _kick(gr, frc, n, dt, g, nchunk, vmax2, bad)
+        status = _first_bad(gr, bad, diag)
         if status != OK:
             return _fail(status, nsteps, diag, ids), nsteps, pairs
     stats[S_CAPACITY] = pairs.shape[1]

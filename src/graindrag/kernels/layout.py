@@ -19,6 +19,19 @@ INV_M = 1
 INV_I = 2
 N_PROP = 3
 
+# g: (N, N_G) the engine's working copy, one 64-byte row per grain: dyn's rows then prop's.
+# Inside one advance call the step loop works on g only (a grain's data is one cache line);
+# dyn and prop are copied in at the start and out at the end.
+G_X = 0
+G_Y = 1
+G_VX = 2
+G_VY = 3
+G_W = 4
+G_R = 5
+G_INV_M = 6
+G_INV_I = 7
+N_G = N_DYN + N_PROP
+
 # frc: (N_FRC, N) force and torque on each grain (contacts only; gravity enters the kick)
 FX = 0
 FY = 1

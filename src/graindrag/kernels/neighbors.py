@@ -15,7 +15,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .layout import N_DYN, N_PROP, RAD, X, Y
+from .layout import G_R, G_X, G_Y, N_G
 
 
 @nb.njit(cache=True)
@@ -28,10 +28,10 @@ def chunk_bounds(n: int, nchunk: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def cell_grid(dyn: np.ndarray, n: int, cell_min: float):
+def cell_grid(gr: np.ndarray, n: int, cell_min: float):
     """Bounding box of the grains and a grid of square-ish cells no smaller than ``cell_min``."""
-    x = dyn[X]
-    y = dyn[Y]
+    x = gr[:, G_X]
+    y = gr[:, G_Y]
     xmin = x[0]
     xmax = x[0]
     ymin = y[0]
@@ -71,12 +71,12 @@ def cell_of(xi: float, yi: float, x0: float, y0: float, csx: float, csy: float, 
 
 
 @nb.njit(cache=True)
-def _cell_permutation(dyn, n, x0, y0, csx, csy, nx, ny):
+def _cell_permutation(gr, n, x0, y0, csx, csy, nx, ny):
     """Stable counting sort of the grains by cell: (perm, cell starts)."""
     ncell = nx * ny
     cell = np.empty(n, dtype=np.int64)
-    x = dyn[X]
-    y = dyn[Y]
+    x = gr[:, G_X]
+    y = gr[:, G_Y]
     start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
         cx, cy = cell_of(x[i], y[i], x0, y0, csx, csy, nx, ny)
@@ -95,31 +95,33 @@ def _cell_permutation(dyn, n, x0, y0, csx, csy, nx, ny):
 
 
 @nb.njit(cache=True, parallel=True)
-def _permute_rows(dyn, prop, perm, n):
-    """Apply ``perm`` to every row of dyn and prop, one row per task (gather, copy back)."""
-    nrow = N_DYN + N_PROP
-    scratch = np.empty((nrow, n))
-    for f in nb.prange(nrow):
-        row = dyn[f] if f < N_DYN else prop[f - N_DYN]
-        tmp = scratch[f]
-        for k in range(n):
-            tmp[k] = row[perm[k]]
-        for k in range(n):
-            row[k] = tmp[k]
+def _permute_rows(gr, perm, n, nchunk):
+    """Apply ``perm`` to the grain rows (gather into a scratch copy, then copy back)."""
+    scratch = np.empty((n, N_G))
+    bounds = chunk_bounds(n, nchunk)
+    for ch in nb.prange(nchunk):
+        for k in range(bounds[ch], bounds[ch + 1]):
+            src = perm[k]
+            for f in range(N_G):
+                scratch[k, f] = gr[src, f]
+    for ch in nb.prange(nchunk):
+        for k in range(bounds[ch], bounds[ch + 1]):
+            for f in range(N_G):
+                gr[k, f] = scratch[k, f]
 
 
 @nb.njit(cache=True)
-def sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny):
-    """Counting-sort the grains by cell (stable), permute every field; return cell starts."""
-    perm, start = _cell_permutation(dyn, n, x0, y0, csx, csy, nx, ny)
-    _permute_rows(dyn, prop, perm, n)
+def sort_by_cell(gr, ids, n, x0, y0, csx, csy, nx, ny, nchunk):
+    """Counting-sort the grains by cell (stable), permute their rows; return cell starts."""
+    perm, start = _cell_permutation(gr, n, x0, y0, csx, csy, nx, ny)
+    _permute_rows(gr, perm, n, nchunk)
     tmp_id = ids[perm]
     ids[:n] = tmp_id
     return start
 
 
 @nb.njit(cache=True, parallel=True)
-def build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk):
+def build_pairs(gr, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk):
     """Fill the flat half list: pairs (i, j > i) within r_i + r_j + skin, by chunk of grains.
 
     Chunk c (grains ``bounds[c]:bounds[c+1]``) owns the slots from ``bounds[c] * per`` with
@@ -129,9 +131,9 @@ def build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg,
     and the caller must grow ``pairs`` and retry.
     """
     per = pairs.shape[1] // max(n, 1)
-    x = dyn[X]
-    y = dyn[Y]
-    r = prop[RAD]
+    x = gr[:, G_X]
+    y = gr[:, G_Y]
+    r = gr[:, G_R]
     bounds = chunk_bounds(n, nchunk)
     need = np.zeros(nchunk, dtype=np.int64)
     for ch in nb.prange(nchunk):
@@ -147,18 +149,27 @@ def build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg,
             cx, cy = cell_of(xi, yi, x0, y0, csx, csy, nx, ny)
             ex0 = max(cx - 1, 0)
             ex1 = min(cx + 1, nx - 1)
-            for ey in range(max(cy - 1, 0), min(cy + 2, ny)):
-                # cells of one row are contiguous in memory after the sort: one index range
-                row = ey * nx
-                for j in range(max(start[row + ex0], i + 1), start[row + ex1 + 1]):
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    cut = ri + r[j] + skin
-                    # branch-free: always write, advance only when j is inside the cut
-                    slot = min(pos, last)
-                    pairs[0, slot] = i
-                    pairs[1, slot] = j
-                    pos += dx * dx + dy * dy < cut * cut
+            # Cells are sorted row-major, so the partners j > i are the rest of i's row
+            # (cells cx..cx+1 after i) and the row above (cells cx-1..cx+1): two index
+            # ranges, walked as one loop (one loop exit per grain to mispredict, not three).
+            row = cy * nx
+            a1 = i + 1
+            n1 = max(start[row + ex1 + 1] - a1, 0)
+            a2 = 0
+            n2 = 0
+            if cy + 1 < ny:
+                a2 = start[row + nx + ex0]
+                n2 = start[row + nx + ex1 + 1] - a2
+            for t in range(n1 + n2):
+                j = a1 + t if t < n1 else a2 + (t - n1)
+                dx = xi - x[j]
+                dy = yi - y[j]
+                cut = ri + r[j] + skin
+                # branch-free: always write, advance only when j is inside the cut
+                slot = min(pos, last)
+                pairs[0, slot] = i
+                pairs[1, slot] = j
+                pos += dx * dx + dy * dy < cut * cut
         seg[ch, 0] = first
         seg[ch, 1] = min(pos, last)
         need[ch] = (pos - first + 1 + (hi - lo) - 1) // max(hi - lo, 1)
@@ -166,26 +177,26 @@ def build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg,
 
 
 @nb.njit(cache=True)
-def rebuild_grain_list(dyn, prop, ids, ref, n, r_max, skin, pairs, seg, nchunk):
+def rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk):
     """Re-sort by cell and rebuild the flat half list; returns ``pairs``, grown if needed."""
     cell_min = 2.0 * r_max + skin
-    x0, y0, csx, csy, nx, ny = cell_grid(dyn, n, cell_min)
-    start = sort_by_cell(dyn, prop, ids, n, x0, y0, csx, csy, nx, ny)
-    need = build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
+    x0, y0, csx, csy, nx, ny = cell_grid(gr, n, cell_min)
+    start = sort_by_cell(gr, ids, n, x0, y0, csx, csy, nx, ny, nchunk)
+    need = build_pairs(gr, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
     while need > pairs.shape[1] // max(n, 1):
         pairs = np.empty((2, max(n, 1) * int(math.ceil(need * 1.25))), dtype=pairs.dtype)
-        need = build_pairs(dyn, prop, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
-    ref[0, :n] = dyn[X, :n]
-    ref[1, :n] = dyn[Y, :n]
+        need = build_pairs(gr, n, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk)
+    ref[0, :n] = gr[:n, G_X]
+    ref[1, :n] = gr[:n, G_Y]
     return pairs
 
 
 @nb.njit(cache=True)
-def build_intruder_list(dyn, prop, n, ix, iy, reach, skin):
+def build_intruder_list(gr, n, ix, iy, reach, skin):
     """Grains whose centre lies within ``reach + r_i + skin`` of the intruder reference point."""
-    x = dyn[X]
-    y = dyn[Y]
-    r = prop[RAD]
+    x = gr[:, G_X]
+    y = gr[:, G_Y]
+    r = gr[:, G_R]
     count = 0
     for i in range(n):
         cut = reach + r[i] + skin
