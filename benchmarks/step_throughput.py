@@ -8,13 +8,17 @@ with ``particle_steps_per_s_1thread``, ``particle_steps_per_s_2threads``, ``grai
 measurements (``measurement_overhead``: forces, profiles, fields, snapshots at the default
 sampling, relative to the bare step).
 
-    python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--json]
+Each figure is the median of ``--repeat`` runs (default 3; 1 and 2 threads take turns), since
+a shared machine has slow spells of a few seconds; every run is in the ``*_all`` lists.
+
+    python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--repeat 3] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -54,6 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--width", type=float, default=1.0, help="container width (m)")
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--warmup", type=int, default=300)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per figure; medians reported")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     cores = available_threads()
@@ -69,18 +74,31 @@ def main(argv: list[str] | None = None) -> int:
     exp = DragExperiment(cfg)
     sim0, bed, _ = exp.prepare()
     prep = time.perf_counter() - t0
-    rates = {}
-    rebuilds = {}
-    for threads in sorted({1, min(2, cores)}):
-        rates[threads], rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
 
     def measure(sim: Simulation) -> None:
-        """Attach the run's forces, profiles, fields and snapshots at the default sampling."""
+        """Attach the run's forces, profiles, fields and snapshots at the default sampling.
+
+        The flow field is switched on at once (in a run it waits for the transient), so the
+        timed steps pay for every per-sample measurement of the steady state.
+        """
         plan = exp.plan(sim, bed, 0.0)
-        for recorder in exp.recorders(plan).values():
+        recorders = exp.recorders(plan)
+        recorders["flow"].start_time = -math.inf
+        for recorder in recorders.values():
             sim.attach(recorder, plan["every"], plan["start_step"])
 
-    measured, _ = time_drag(sim0, 1, args.steps, args.warmup, measure)
+    # rounds of (1 thread, 2 threads, 1 thread with the measurements): a slow spell of a
+    # shared machine then hits all three alike
+    runs: dict[int, list[float]] = {1: [], 2: []}
+    measuring: list[float] = []
+    rebuilds = {}
+    for _ in range(max(1, args.repeat)):
+        for threads in sorted({1, min(2, cores)}):
+            rate, rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
+            runs[threads].append(rate)
+        measuring.append(time_drag(sim0, 1, args.steps, args.warmup, measure)[0])
+    rates = {t: float(np.median(r)) for t, r in runs.items() if r}
+    measured = float(np.median(measuring))
     z = sim0.contact_numbers()
     out = {
         "particle_steps_per_s_1thread": rates[1],
@@ -88,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         "grains": int(sim0.state.n),
         "dt": sim0.dt,
         "steps": args.steps,
+        "repeat": max(1, args.repeat),
+        "particle_steps_per_s_1thread_all": runs[1],
+        "particle_steps_per_s_2threads_all": runs[2],
         "contacts_per_grain": float(np.mean(z)),
         "rebuilds_per_100_steps": 100.0 * rebuilds[1] / args.steps,
         "particle_steps_per_s_1thread_measuring": measured,

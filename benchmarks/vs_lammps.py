@@ -14,6 +14,10 @@ number of timed drag steps with the same dt in both codes:
   (``-sf omp -pk omp 2``) where the binary has the OPENMP package; the faster 2-core figure
   is reported. LAMMPS is timed by its own "Loop time" of the timed ``run``.
 
+Each measurement is repeated ``--repeat`` times (default 3), the codes taking turns round
+by round so that a slow spell of a shared machine hits both; the figures are the medians
+(every repeat is in the ``*_all`` lists of the JSON).
+
 It prints particle-steps per second and the ratios; ``--json`` prints one line with
 ``graindrag_1thread``, ``graindrag_2threads``, ``lammps_1core``, ``lammps_2cores``
 (particle-steps/s), ``ratio_1core``, ``ratio_2cores`` (graindrag / LAMMPS),
@@ -23,7 +27,8 @@ checks: contact-force mismatch of the two codes on the stirred initial state
 (``force_check_*``) and the mean force on the intruder over the timed steps in each code
 (``intruder_force_*``, N).
 
-    python benchmarks/vs_lammps.py [--grains 31276] [--width 1.0] [--steps 2000] [--json]
+    python benchmarks/vs_lammps.py [--grains 31276] [--width 1.0] [--steps 2000] [--repeat 3]
+                                   [--json]
 """
 
 from __future__ import annotations
@@ -491,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
         default="atom",
         help="intruder as a moving atom (default, faster) or a wall/gran/region cylinder",
     )
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="rounds of measurements; medians are reported"
+    )
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--keep", action="store_true", help="keep the LAMMPS work directory")
     args = ap.parse_args(argv)
@@ -518,13 +526,19 @@ def main(argv: list[str] | None = None) -> int:
             log(f"LAMMPS {label}: loop {run.loop_time:.2f} s for {run.steps} steps")
             return run
 
-        lmp1 = timed(1, 1, [], "mpi1")
-        best2 = timed(2, 2, [], "mpi2")
-        mode2 = "mpi"
-        if lammps_has_package(args.lmp, "OPENMP"):
-            omp = timed(1, 1, ["-sf", "omp", "-pk", "omp", "2"], "omp2")
-            if omp.loop_time < best2.loop_time:
-                mode2, best2 = "omp", omp
+        has_omp = lammps_has_package(args.lmp, "OPENMP")
+        time_drag = _step_throughput().time_drag
+        runs: dict[str, list] = {"mpi1": [], "mpi2": [], "omp2": [], "gd1": [], "gd2": []}
+        rebuilds = {}
+        for rnd in range(max(1, args.repeat)):
+            runs["mpi1"].append(timed(1, 1, [], f"mpi1_{rnd}"))
+            runs["mpi2"].append(timed(2, 2, [], f"mpi2_{rnd}"))
+            if has_omp:
+                runs["omp2"].append(timed(1, 1, ["-sf", "omp", "-pk", "omp", "2"], f"omp2_{rnd}"))
+            for threads in (1, 2):
+                rate, rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
+                runs[f"gd{threads}"].append(rate)
+                log(f"graindrag {threads} thread(s): {rate:.3e} particle-steps/s")
     finally:
         if args.keep:
             where = sys.stderr if args.json else sys.stdout
@@ -532,17 +546,22 @@ def main(argv: list[str] | None = None) -> int:
         else:
             shutil.rmtree(workdir, ignore_errors=True)
 
-    time_drag = _step_throughput().time_drag
-    gd = {}
-    rebuilds = {}
-    for threads in (1, 2):
-        gd[threads], rebuilds[threads] = time_drag(sim0, threads, args.steps, args.warmup)
-        log(f"graindrag {threads} thread(s): {gd[threads]:.3e} particle-steps/s")
     gfx, gfy = graindrag_intruder_force(sim0, 1, args.steps, args.warmup)
+    gd = {t: float(np.median(runs[f"gd{t}"])) for t in (1, 2)}
+    lmp1 = runs["mpi1"][0]
+    best2 = runs["mpi2"][0]
+
+    def rates(key: str) -> list[float]:
+        return [sim0.state.n * r.steps / r.loop_time for r in runs[key]]
+
+    mode2 = "mpi"
+    if has_omp and np.median(rates("omp2")) > np.median(rates("mpi2")):
+        mode2 = "omp"
+        best2 = runs["omp2"][0]
 
     n = sim0.state.n
-    rate1 = n * lmp1.steps / lmp1.loop_time
-    rate2 = n * best2.steps / best2.loop_time
+    rate1 = float(np.median(rates("mpi1")))
+    rate2 = float(np.median(rates(mode2 + "2")))
     out = {
         "graindrag_1thread": gd[1],
         "graindrag_2threads": gd[2],
@@ -555,6 +574,11 @@ def main(argv: list[str] | None = None) -> int:
         "lammps_intruder": mode,
         "steps": args.steps,
         "warmup": args.warmup,
+        "repeat": max(1, args.repeat),
+        "graindrag_1thread_all": runs["gd1"],
+        "graindrag_2threads_all": runs["gd2"],
+        "lammps_1core_all": rates("mpi1"),
+        "lammps_2cores_all": rates(mode2 + "2"),
         "dt": sim0.dt,
         "grains": n,
         "load_average": load[0],
@@ -572,6 +596,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out))
         return 0
     print(f"\n{n} grains, dt {sim0.dt:.4g} s, {args.steps} timed drag steps after {args.warmup}")
+    print(f"medians of {out['repeat']} rounds")
     print(f"LAMMPS {version}; load average at start {load[0]:.2f} (1 min)")
     print(f"{'':24s}{'1 core':>14s}{'2 cores':>14s}   (particle-steps/s)")
     print(f"{'graindrag':24s}{gd[1]:14.3e}{gd[2]:14.3e}")
