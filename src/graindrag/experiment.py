@@ -220,6 +220,7 @@ class DragExperiment:
         """
         cfg = self.cfg
         wall0 = time.perf_counter()
+        cpu0 = time.process_time()
         out = Path(out) if out is not None else None
         ckpt = checkpoint_path(out) if out is not None else None
         if resume and out is not None and is_complete(out):
@@ -257,7 +258,7 @@ class DragExperiment:
         sim.detach_all()
         ds = self._dataset(recorders)
         wall = time.perf_counter() - wall0
-        summary = self._summary(ds, sim, plan, wall, wall_drag)
+        summary = self._summary(ds, sim, plan, wall, wall_drag, time.process_time() - cpu0)
         ds.attrs.update(self._attrs(summary))
         path = None
         if out is not None:
@@ -281,7 +282,7 @@ class DragExperiment:
         return ds
 
     # ------------------------------------------------------------------ reporting
-    def _summary(self, ds, sim, plan, wall, wall_drag) -> dict[str, Any]:
+    def _summary(self, ds, sim, plan, wall, wall_drag, cpu) -> dict[str, Any]:
         cfg = self.cfg
         mask = ds["in_average"].values == 1
         out: dict[str, Any] = {}
@@ -309,6 +310,7 @@ class DragExperiment:
             threads=int(sim.threads),
             bed_from_cache=bool(plan["bed_from_cache"]),
             wall_s=float(wall),
+            cpu_s=float(cpu),
             drag_wall_s=float(wall_drag),
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
             output=None,
@@ -424,6 +426,7 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "threads",
         "bed_from_cache",
         "wall_s",
+        "cpu_s",
         "drag_wall_s",
         "particle_steps_per_s",
         "output",

@@ -249,18 +249,16 @@ def run_task(
     record: dict[str, Any] = {"path": str(out), "worker_pid": os.getpid()}
     if run_done(out, cfg):
         return {**record, "status": "done", "reused": True}
-    cpu0 = time.process_time()
     try:
         result = DragExperiment(cfg, cache=cache).run()
     except (BedError, SimulationBlowup, ValueError) as exc:
         return {**record, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-    # CPU seconds of the whole run (a busy machine stretches wall_s, not this): the report
-    # projects the cost of larger studies from it
-    result.dataset.attrs["cpu_s"] = time.process_time() - cpu0
+    # the run's CPU seconds (a busy machine stretches wall_s, not cpu_s) are in its summary:
+    # the report projects the cost of larger studies from them
     result.dataset.attrs["output"] = str(out)
     with _local_file_locks():
         write_result(result.dataset, out)
-    s = {**result.summary, "cpu_s": result.dataset.attrs["cpu_s"]}
+    s = result.summary
     keep = (
         "drag_mean",
         "lift_mean",
