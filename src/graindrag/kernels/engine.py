@@ -13,7 +13,7 @@ One step of :func:`advance` (the order is the contract the rest of graindrag rel
    accumulate the intruder's measurements;
 4. second half kick, which also checks for non-finite or runaway velocities. Inside one
    :func:`advance` call it is fused with the first half kick of the next step (one memory
-   pass, the same arithmetic).
+   pass, the same arithmetic: :func:`_kicks_drift`).
 
 Velocities are synchronised with positions at the end of each :func:`advance` call. Gravity
 enters as an acceleration, so ``frc`` holds contact forces only.
@@ -37,6 +37,7 @@ from .contact import (
     normal_force,
     tangential_force,
 )
+from .diagnostics import worst_overlap
 from .geometry import closest_point
 from .layout import (
     A_FX,
@@ -254,8 +255,8 @@ def pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess):
     a partner j beyond it goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
     afterwards in chunk order. No races, and results depend on the chunk count only.
     ``excess[c]`` gets the chunk's largest ``overlap - max_overlap * min(r_i, r_j)`` (> 0
-    flags a blow-up; :func:`worst_pair` then finds it). One chunk runs without the parallel
-    machinery (about 10% faster on one thread).
+    flags a blow-up; :func:`diagnostics.worst_overlap` then finds it). One chunk runs
+    without the parallel machinery (about 10% faster on one thread).
     """
     nchunk = buf.shape[0]
     band = np.zeros(nchunk, dtype=np.int64)
@@ -272,26 +273,6 @@ def pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess):
             for f in range(3):
                 frc[f, j] += buf[ch, f, j]
                 buf[ch, f, j] = 0.0
-
-
-@nb.njit(cache=True)
-def worst_pair(gr, pairs, seg):
-    """Largest grain-grain overlap / smaller radius over the flat list, with its pair."""
-    wmax = 0.0
-    wi = -1
-    wj = -1
-    for c in range(seg.shape[0]):
-        for p in range(seg[c, 0], seg[c, 1]):
-            i = pairs[0, p]
-            j = pairs[1, p]
-            s = gr[i, G_R] + gr[j, G_R]
-            delta = s - math.hypot(gr[i, G_X] - gr[j, G_X], gr[i, G_Y] - gr[j, G_Y])
-            ratio = delta / min(gr[i, G_R], gr[j, G_R])
-            if ratio > wmax:
-                wmax = ratio
-                wi = i
-                wj = j
-    return wmax, wi, wj
 
 
 @nb.njit(cache=True)
@@ -466,7 +447,7 @@ def compute_forces(
     wa = -1
     wb = -1
     if excess.max() > 0.0:
-        wmax, wa, wb = worst_pair(gr, pairs, seg)
+        wmax, wa, wb = worst_overlap(gr[:, G_X], gr[:, G_Y], gr[:, G_R], pairs, seg)
     if opt[OPT_WALLS] == 1:
         wv, wwi = wall_forces(gr, frc, wl, cp, opt, par)
         if wv > wmax:
@@ -489,59 +470,14 @@ def compute_forces(
 
 
 @nb.njit(cache=True, parallel=True)
-def _kick_drift(gr, frc, ref, n, dt, g, nchunk, disp):
-    """Half kick then drift; per-chunk max squared displacement since the list build."""
-    half = 0.5 * dt
-    bounds = chunk_bounds(n, nchunk)
-    for ch in nb.prange(nchunk):
-        dmax = 0.0
-        for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = gr[i, G_INV_M]
-            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
-            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
-            wsp = gr[i, G_W] + half * frc[TQ, i] * gr[i, G_INV_I]
-            gr[i, G_W] = wsp
-            gr[i, G_VX] = vxi
-            gr[i, G_VY] = vyi
-            xi = gr[i, G_X] + dt * vxi
-            yi = gr[i, G_Y] + dt * vyi
-            gr[i, G_X] = xi
-            gr[i, G_Y] = yi
-            ddx = xi - ref[0, i]
-            ddy = yi - ref[1, i]
-            d2 = ddx * ddx + ddy * ddy
-            if d2 > dmax:
-                dmax = d2
-        disp[ch] = dmax
+def _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, finish, start):
+    """The velocity-Verlet passes over the grains, with the forces in ``frc``.
 
-
-@nb.njit(cache=True, parallel=True)
-def _kick(gr, frc, n, dt, g, nchunk, vmax2, bad):
-    """Second half kick; flags the first grain per chunk with a non-finite or runaway speed."""
-    half = 0.5 * dt
-    bounds = chunk_bounds(n, nchunk)
-    for ch in nb.prange(nchunk):
-        flag = -1
-        for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = gr[i, G_INV_M]
-            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
-            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
-            gr[i, G_W] += half * frc[TQ, i] * gr[i, G_INV_I]
-            gr[i, G_VX] = vxi
-            gr[i, G_VY] = vyi
-            s2 = vxi * vxi + vyi * vyi
-            if not (s2 <= vmax2) and flag < 0:
-                flag = i
-        bad[ch] = flag
-
-
-@nb.njit(cache=True, parallel=True)
-def _kick_kick_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
-    """:func:`_kick` of the last step fused with :func:`_kick_drift` of the next (one pass).
-
-    The same operations in the same order as the two separate passes, so a run is bitwise
-    the same however it is split into :func:`advance` calls. The speed check is on the
-    synchronised velocity, as in :func:`_kick`.
+    ``finish``: the second half kick of the last step, flagging in ``bad`` the first grain per
+    chunk with a non-finite or runaway synchronised speed. ``start``: the first half kick of
+    the next step and the drift, with the per-chunk max squared displacement since the list
+    build in ``disp``. Both at once is one memory pass doing the same operations in the same
+    order as two, so a run is bitwise the same however it is split into :func:`advance` calls.
     """
     half = 0.5 * dt
     bounds = chunk_bounds(n, nchunk)
@@ -551,27 +487,33 @@ def _kick_kick_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad):
         for i in range(bounds[ch], bounds[ch + 1]):
             inv_m = gr[i, G_INV_M]
             inv_i = gr[i, G_INV_I]
-            vxi = gr[i, G_VX] + half * frc[FX, i] * inv_m
-            vyi = gr[i, G_VY] + half * (frc[FY, i] * inv_m - g)
-            wsp = gr[i, G_W] + half * frc[TQ, i] * inv_i
-            s2 = vxi * vxi + vyi * vyi
-            if not (s2 <= vmax2) and flag < 0:
-                flag = i
-            vxi = vxi + half * frc[FX, i] * inv_m
-            vyi = vyi + half * (frc[FY, i] * inv_m - g)
-            wsp = wsp + half * frc[TQ, i] * inv_i
-            gr[i, G_W] = wsp
+            vxi = gr[i, G_VX]
+            vyi = gr[i, G_VY]
+            wsp = gr[i, G_W]
+            if finish:
+                vxi = vxi + half * frc[FX, i] * inv_m
+                vyi = vyi + half * (frc[FY, i] * inv_m - g)
+                wsp = wsp + half * frc[TQ, i] * inv_i
+                s2 = vxi * vxi + vyi * vyi
+                if not (s2 <= vmax2) and flag < 0:
+                    flag = i
+            if start:
+                vxi = vxi + half * frc[FX, i] * inv_m
+                vyi = vyi + half * (frc[FY, i] * inv_m - g)
+                wsp = wsp + half * frc[TQ, i] * inv_i
             gr[i, G_VX] = vxi
             gr[i, G_VY] = vyi
-            xi = gr[i, G_X] + dt * vxi
-            yi = gr[i, G_Y] + dt * vyi
-            gr[i, G_X] = xi
-            gr[i, G_Y] = yi
-            ddx = xi - ref[0, i]
-            ddy = yi - ref[1, i]
-            d2 = ddx * ddx + ddy * ddy
-            if d2 > dmax:
-                dmax = d2
+            gr[i, G_W] = wsp
+            if start:
+                xi = gr[i, G_X] + dt * vxi
+                yi = gr[i, G_Y] + dt * vyi
+                gr[i, G_X] = xi
+                gr[i, G_Y] = yi
+                ddx = xi - ref[0, i]
+                ddy = yi - ref[1, i]
+                d2 = ddx * ddx + ddy * ddy
+                if d2 > dmax:
+                    dmax = d2
         disp[ch] = dmax
         bad[ch] = flag
 
@@ -625,27 +567,19 @@ def _fail(status, step, diag, ids):
 
 
 @nb.njit(cache=True, parallel=True)
-def load_rows(dyn, prop, gr, n, nchunk):
-    """Copy the structure-of-arrays state into the engine's per-grain rows."""
+def copy_rows(dyn, prop, gr, n, nchunk, into_rows):
+    """Copy the structure-of-arrays state into the engine's per-grain rows (``into_rows``) or
+    back (prop too: a re-sort permutes it)."""
     bounds = chunk_bounds(n, nchunk)
     for ch in nb.prange(nchunk):
         for i in range(bounds[ch], bounds[ch + 1]):
-            for f in range(N_DYN):
-                gr[i, f] = dyn[f, i]
-            for f in range(N_G - N_DYN):
-                gr[i, N_DYN + f] = prop[f, i]
-
-
-@nb.njit(cache=True, parallel=True)
-def store_rows(gr, dyn, prop, n, nchunk):
-    """Copy the engine's per-grain rows back (prop too: a re-sort permutes it)."""
-    bounds = chunk_bounds(n, nchunk)
-    for ch in nb.prange(nchunk):
-        for i in range(bounds[ch], bounds[ch + 1]):
-            for f in range(N_DYN):
-                dyn[f, i] = gr[i, f]
-            for f in range(N_G - N_DYN):
-                prop[f, i] = gr[i, N_DYN + f]
+            for f in range(N_G):
+                if into_rows:
+                    gr[i, f] = dyn[f, i] if f < N_DYN else prop[f - N_DYN, i]
+                elif f < N_DYN:
+                    dyn[f, i] = gr[i, f]
+                else:
+                    prop[f - N_DYN, i] = gr[i, f]
 
 
 @nb.njit(cache=True)
@@ -663,12 +597,12 @@ def advance(
     """
     n = gr.shape[0]
     nchunk = buf.shape[0]
-    load_rows(dyn, prop, gr, n, nchunk)
+    copy_rows(dyn, prop, gr, n, nchunk, True)
     status, done, pairs = _steps(
         gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
         stats, diag, nsteps, init,
     )  # fmt: skip
-    store_rows(gr, dyn, prop, n, nchunk)
+    copy_rows(dyn, prop, gr, n, nchunk, False)
     return status, done, pairs
 
 
@@ -720,13 +654,13 @@ def _steps(
     pending = False
     for step in range(nsteps):
         if pending:
-            _kick_kick_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad)
+            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, True)
             status = _first_bad(gr, bad, diag)
             if status != OK:
                 _undo_kick_drift(gr, frc, n, dt, g)
                 return _fail(status, step, diag, ids), step, pairs
         else:
-            _kick_drift(gr, frc, ref, n, dt, g, nchunk, disp)
+            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, False, True)
         ist[I_X] += dt * ist[I_VX]
         ist[I_Y] += dt * ist[I_VY]
         maxdisp = math.sqrt(disp.max())
@@ -748,11 +682,11 @@ def _steps(
         )  # fmt: skip
         stats[S_STEPS] += 1
         if status != OK:
-            _kick(gr, frc, n, dt, g, nchunk, vmax2, bad)
+            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, False)
             return _fail(status, step + 1, diag, ids), step + 1, pairs
         pending = True
     if pending:
-        _kick(gr, frc, n, dt, g, nchunk, vmax2, bad)
+        _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, False)
         status = _first_bad(gr, bad, diag)
         if status != OK:
             return _fail(status, nsteps, diag, ids), nsteps, pairs
