@@ -49,6 +49,29 @@ def test_wrong_dimension_names_the_field() -> None:
 @pytest.mark.parametrize(
     ("section", "values", "field"),
     [
+        ("intruder", {"diameter": True}, "diameter"),
+        ("grains", {"diameters": (True, 0.0034)}, "diameters"),
+        ("contact", {"mu_grain": False}, "mu_grain"),
+    ],
+)
+def test_booleans_are_not_numbers(section: str, values: dict, field: str) -> None:
+    # pydantic alone would read true as 1.0 (found by the fuzz test)
+    with pytest.raises(ValidationError, match=field) as info:
+        RunConfig.model_validate({section: values})
+    assert "boolean" in str(info.value)
+
+
+@pytest.mark.parametrize("text", ["circle", "1 circle", "3 degree", "50 %"])
+def test_angles_and_ratios_are_not_lengths(text: str) -> None:
+    # pint calls these dimensionless; a length must still refuse them (found by the fuzz test)
+    with pytest.raises(ValidationError, match="diameter") as info:
+        RunConfig.model_validate({"intruder": {"diameter": text}})
+    assert "length" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("section", "values", "field"),
+    [
         ("grains", {"diameters": (-0.003, 0.0034)}, "diameters"),
         ("grains", {"masses": (0.0, 50.8e-6)}, "masses"),
         ("contact", {"kappa": 0.0}, "kappa"),

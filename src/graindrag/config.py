@@ -29,7 +29,7 @@ is named here and its default documented:
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import (
     BaseModel,
@@ -37,6 +37,8 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
+    field_validator,
     model_validator,
 )
 
@@ -65,6 +67,16 @@ class Section(BaseModel):
     """Base of every config section: strict names, no NaN/inf, validated on assignment."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_assignment=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_booleans_for_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """pydantic would read ``true`` as 1.0 for a number: refuse it (found by fuzzing)."""
+        if isinstance(value, bool):
+            annotation = cls.model_fields[info.field_name].annotation
+            if bool not in (annotation, *get_args(annotation)):
+                raise ValueError(f"expected a number, got the boolean {value!r}")
+        return value
 
 
 class Grains(Section):
@@ -254,12 +266,14 @@ class RunConfig(Section):
         if start - half <= 0.0:
             raise ValueError(
                 f"drag.start_x={start:g} m puts the intruder into the left wall: it must be "
-                f"> {half:g} m (half the intruder diameter)"
+                f"> {half:g} m (half of intruder.diameter={2 * half:g} m)"
             )
         if start + travel + half >= width:
+            auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
             raise ValueError(
-                f"drag.travel={travel:g} m from start_x={start:g} m runs into the right wall: "
-                f"travel must be < {width - start - half:g} m for container.width={width:g} m"
+                f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
+                f"right wall: travel must be < {width - start - half:g} m for "
+                f"container.width={width:g} m and intruder.diameter={2 * half:g} m"
             )
         if self.resolved_transient() >= travel:
             raise ValueError(
