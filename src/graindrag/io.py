@@ -83,6 +83,20 @@ def _fsync_path(path: Path, *, directory: bool = False) -> None:
         os.close(fd)
 
 
+@contextlib.contextmanager
+def local_write_locks() -> Iterator[None]:
+    """Make xarray guard NetCDF writes with a process-local lock (the data are in memory).
+
+    Inside a Dask worker xarray would otherwise take a cluster-wide ``distributed.Lock`` per
+    file, a round trip to the scheduler for a file no other task writes; a stalled
+    scheduler connection then stalls the worker.
+    """
+    import dask  # here, not at the top: most uses of graindrag never need it
+
+    with dask.config.set(scheduler="synchronous"):
+        yield
+
+
 def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     """Write ``ds`` as NetCDF4 to ``path`` atomically; return the final path.
 
@@ -102,7 +116,8 @@ def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     # a fresh unique name (not mkstemp: its 0600 mode would stick to the result file)
     tmp = final.parent / f".{final.name}.{os.getpid()}-{secrets.token_hex(4)}{PARTIAL_SUFFIX}"
     try:
-        out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))
+        with local_write_locks():
+            out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))
         _fsync_path(tmp)
         os.replace(tmp, final)
     except BaseException:

@@ -106,7 +106,7 @@ def _draw_time_series(fig: Canvas, ds: xr.Dataset) -> list[Axes]:
     return [ax_drag, ax_lift]
 
 
-def _outline_patch(ds: xr.Dataset, x0: float, y0: float, **kwargs: object) -> Polygon:
+def outline_patch(ds: xr.Dataset, x0: float, y0: float, **kwargs: object) -> Polygon:
     """The intruder outline as a filled polygon, translated to (x0, y0) [m], in cm."""
     x = ds["intruder_outline_x"].values + x0
     y = ds["intruder_outline_y"].values + y0
@@ -141,7 +141,7 @@ def _window_mask(
     return mask, limits
 
 
-def _draw_snapshot(
+def draw_snapshot(
     fig: Canvas,
     ax: Axes,
     ds: xr.Dataset,
@@ -180,7 +180,7 @@ def _draw_snapshot(
     )
     disks.set_array(shown)
     ax.add_collection(disks)
-    ax.add_patch(_outline_patch(ds, ix, iy, facecolor=INTRUDER_COLOR, edgecolor="k", zorder=3))
+    ax.add_patch(outline_patch(ds, ix, iy, facecolor=INTRUDER_COLOR, edgecolor="k", zorder=3))
     ax.set_xlim(CM * x0, CM * x1)
     ax.set_ylim(CM * y0, CM * y1)
     ax.set_aspect("equal")
@@ -235,7 +235,7 @@ def _draw_snapshot_panel(
     """Snapshot (left, with colour bar) and time-averaged angular profiles (right)."""
     grid = fig.add_gridspec(1, 2, width_ratios=(1.6, 1.0), wspace=0.3)
     ax = fig.add_subplot(grid[0])
-    _draw_snapshot(fig, ax, ds, index, window, color_by)
+    draw_snapshot(fig, ax, ds, index, window, color_by)
     return [ax, *_draw_profile_pair(fig, ds, grid[1])]
 
 
@@ -292,7 +292,7 @@ def plot_fields(
     vx = np.ma.masked_invalid(CM * ds["field_vx"].values[::ky, ::kx])
     vy = np.ma.masked_invalid(CM * ds["field_vy"].values[::ky, ::kx])
     ax.quiver(gx, gy, vx, vy, color="C3", angles="xy", pivot="middle")
-    ax.add_patch(_outline_patch(ds, 0.0, 0.0, facecolor="none", edgecolor="C0", lw=1.5))
+    ax.add_patch(outline_patch(ds, 0.0, 0.0, facecolor="none", edgecolor="C0", lw=1.5))
     ax.set_aspect("equal")
     ax.set_xlabel(r"$x - x_I$ (cm)")
     ax.set_ylabel(r"$y - y_I$ (cm)")

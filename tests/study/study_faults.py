@@ -25,12 +25,12 @@ def die_once(cfg_data: dict[str, Any], path: str, cache: str, bed_key: str | Non
 
 
 def write_lock_modules() -> tuple[str, str]:
-    """Module of xarray's NetCDF write lock in this process: as is, and as run_task writes."""
+    """Module of xarray's NetCDF write lock in this process: as is, and as write_result writes."""
     from xarray.backends.locks import get_write_lock
 
-    from graindrag.study.sweep import _local_file_locks
+    from graindrag.io import local_write_locks
 
     plain = type(get_write_lock("probe")).__module__
-    with _local_file_locks():
+    with local_write_locks():
         local = type(get_write_lock("probe")).__module__
     return plain, local

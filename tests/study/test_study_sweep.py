@@ -206,4 +206,4 @@ def test_workers_write_files_under_a_local_lock(client) -> None:
     cloudpickle.register_pickle_by_value(study_faults)
     plain, local = client.submit(study_faults.write_lock_modules, pure=False).result()
     assert plain.startswith("distributed")  # what xarray does by default in a worker
-    assert not local.startswith("distributed")  # what run_task does
+    assert not local.startswith("distributed")  # what io.write_result does

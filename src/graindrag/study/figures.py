@@ -28,7 +28,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..io import read_result
-from ..plotting import CM, INTRUDER_COLOR, _draw_snapshot, _outline_patch, save
+from ..plotting import CM, INTRUDER_COLOR, draw_snapshot, outline_patch, save
 from .analysis import average, combine, fit_drag_depth, fit_drag_speed, fit_lift_speed
 
 __all__ = ["FIGURES", "Context", "FigureResult", "Skip", "draw_all", "draw_figure"]
@@ -722,7 +722,7 @@ def fig15(ctx: Context) -> Figure:
         pivot="middle",
     )
     run = _run_dataset(ctx, shape, speed, depth)
-    ax.add_patch(_outline_patch(run, 0.0, 0.0, facecolor=INTRUDER_COLOR, edgecolor="k"))
+    ax.add_patch(outline_patch(run, 0.0, 0.0, facecolor=INTRUDER_COLOR, edgecolor="k"))
     ax.set_aspect("equal")
     ax.set_xlabel(r"$x - x_I$ (cm)")
     ax.set_ylabel(r"$y - y_I$ (cm)")
@@ -737,7 +737,7 @@ def _snapshot(ctx: Context, fig: Figure, ax: Axes, shape: str, speed: float, dep
     run = _run_dataset(ctx, shape, speed, depth)
     if "snapshot" not in run.dims or run.sizes["snapshot"] == 0:
         raise Skip("the runs hold no snapshots (measure.snapshots = 0)")
-    _draw_snapshot(fig, ax, run, -1, None, "force")
+    draw_snapshot(fig, ax, run, -1, None, "force")
     ax.set_title(f"{ctx.speed_label(speed)}, {_depth_label(depth)}", fontsize="medium")
 
 

@@ -256,8 +256,7 @@ def run_task(
     # the run's CPU seconds (a busy machine stretches wall_s, not cpu_s) are in its summary:
     # the report projects the cost of larger studies from them
     result.dataset.attrs["output"] = str(out)
-    with _local_file_locks():
-        write_result(result.dataset, out)
+    write_result(result.dataset, out)
     s = result.summary
     keep = (
         "drag_mean",
@@ -270,20 +269,6 @@ def run_task(
         "bed_from_cache",
     )
     return {**record, "status": "done", "reused": False, **{k: s[k] for k in keep}}
-
-
-@contextlib.contextmanager
-def _local_file_locks() -> Iterator[None]:
-    """Make xarray guard the NetCDF write with a process-local lock.
-
-    Inside a Dask worker xarray would otherwise take a cluster-wide ``distributed.Lock`` per
-    file, a round trip to the scheduler for a file no other task writes; a stalled
-    scheduler connection then stalls the worker.
-    """
-    import dask
-
-    with dask.config.set(scheduler="synchronous"):
-        yield
 
 
 # --------------------------------------------------------------------------- the sweep
