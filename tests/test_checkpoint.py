@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import random
 import signal
@@ -145,3 +146,53 @@ def test_resume_of_a_finished_run_does_no_work(reference, env) -> None:
     assert done.returncode == 0, done.stderr
     assert '"drag_mean"' in done.stdout
     assert time.perf_counter() - t0 < 60  # no simulation: only start-up
+
+
+SETTLE_CFG = {
+    "bed": {"grains": 1500, "seed": 11},
+    "container": {"width": 0.1},
+    "drag": {"travel": 0.02, "depth": 0.01},
+    "numerics": {"threads": 1},
+}
+SETTLE_SCRIPT = """
+import json, sys
+from graindrag.bed import settled_bed
+from graindrag.config import RunConfig
+settled_bed(RunConfig.model_validate(json.loads(sys.argv[1])), cache=sys.argv[2],
+            checkpoint_wall=0.0)
+"""
+
+
+def test_killed_settling_resumes_bitwise(tmp_path) -> None:
+    from graindrag.bed import settled_bed
+    from graindrag.config import RunConfig
+
+    cfg = RunConfig.model_validate(SETTLE_CFG)
+    reference = settled_bed(cfg, cache=tmp_path / "ref", checkpoint_wall=None)
+    cache = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SETTLE_SCRIPT, json.dumps(SETTLE_CFG), str(cache)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and time.monotonic() < deadline:
+        if any(cache.glob("bed-*.settling.ckpt")):
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("settling finished before the kill (machine much faster than assumed)")
+    assert any(cache.glob("bed-*.settling.ckpt")) and not any(cache.glob("bed-*.npz"))
+    reports: list[float] = []
+    resumed = settled_bed(
+        cfg, cache=cache, checkpoint_wall=None, progress=lambda done, *_: reports.append(done)
+    )
+    assert not resumed.from_cache
+    # it continued from the checkpoint: its first report is past the first check (a restart
+    # from scratch would give the same bed, settling being deterministic, but report 1 check)
+    assert reports[0] > 1.5 * cfg.bed.settle_check
+    assert resumed.settle_steps == reference.settle_steps
+    assert np.array_equal(resumed.state.dyn, reference.state.dyn)
+    assert not any(cache.glob("bed-*.settling.ckpt"))  # removed once the bed is saved

@@ -25,6 +25,8 @@ import json
 import math
 import os
 import tempfile
+import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from .config import RunConfig
 from .intruder import Outline
 from .kernels.generate import rsa_fill
@@ -40,6 +43,8 @@ from .simulation import Simulation, auto_dt, resolve_threads
 from .state import GrainState
 
 BED_FORMAT = 1
+# seconds of wall time between settling checkpoints (a 31k-grain bed settles in ~3 min)
+SETTLE_CHECKPOINT_WALL = 60.0
 Progress = Callable[[float, float, str], None]  # (done, total, text)
 
 
@@ -177,15 +182,24 @@ def coarse_kinetic_ratio(
 
 
 def settle(
-    sim: Simulation, cfg: RunConfig, progress: Progress | None = None, *, min_time: float | None
+    sim: Simulation,
+    cfg: RunConfig,
+    progress: Progress | None = None,
+    *,
+    min_time: float | None,
+    start: tuple[float, int, float] | None = None,
+    on_check: Callable[[tuple[float, int, float]], None] | None = None,
 ) -> tuple[float, int, float]:
-    """Run until the kinetic criterion holds (``bed.settle_measure``); (time, steps, ratio)."""
+    """Run until the kinetic criterion holds (``bed.settle_measure``); (time, steps, ratio).
+
+    The loop's state between checks is ``(t0, s0, ratio)``: ``on_check`` gets it after every
+    check (to checkpoint), ``start`` continues from one (with ``sim`` restored to that check).
+    """
     check_every = max(int(round(cfg.bed.settle_check / sim.dt)), 1)
     interval = check_every * sim.dt
     t_min = cfg.bed.settle_min_time if min_time is None else min_time
-    t0, s0 = sim.time, sim.step
+    t0, s0, ratio = start if start is not None else (sim.time, sim.step, math.inf)
     coarse = cfg.bed.settle_measure == "coarse"
-    ratio = math.inf
     while True:
         elapsed = sim.time - t0
         if elapsed >= t_min and ratio < cfg.bed.settle_ke:
@@ -202,6 +216,8 @@ def settle(
             ratio = coarse_kinetic_ratio(sim.state, before, interval, cfg)
         else:
             ratio = kinetic_ratio(sim.state, cfg)
+        if on_check is not None:
+            on_check((t0, s0, ratio))
         if progress is not None:
             progress(sim.time - t0, cfg.bed.settle_max_time, f"settling, KE/mgd={ratio:.2e}")
 
@@ -278,12 +294,31 @@ def _load(path: Path) -> SettledBed | None:
     )
 
 
+def _resume_settling(sim: Simulation, ckpt: Path, key: str) -> tuple[float, int, float] | None:
+    """Restore ``sim`` from a settling checkpoint of this bed; its loop state, or None."""
+    if not ckpt.exists():
+        return None
+    try:
+        payload = load_checkpoint(ckpt)
+        if payload.get("key") != key:
+            raise CheckpointError("it belongs to another bed")
+        sim.set_state(payload["sim"])
+    except (CheckpointError, KeyError, ValueError) as exc:
+        warnings.warn(f"ignoring settling checkpoint {ckpt}: {exc}", stacklevel=3)
+        return None
+    t0, s0, ratio = payload["loop"]
+    return float(t0), int(s0), float(ratio)
+
+
 def _make_bed(
     cfg: RunConfig,
     key: str,
     progress: Progress | None,
     intruder: tuple[Outline, float, float] | None = None,
+    ckpt: Path | None = None,
+    checkpoint_wall: float | None = None,
 ) -> SettledBed:
+    """Generate and settle a bed; with ``ckpt``, continue from and write settling checkpoints."""
     rng = np.random.default_rng(cfg.bed.seed)
     radii, masses = species_arrays(cfg, rng)
     height = generation_height(cfg, radii)
@@ -308,7 +343,16 @@ def _make_bed(
         numerics=cfg.numerics,
         **kwargs,
     )
-    t, steps, ratio = settle(sim, cfg, progress, min_time=None)
+    start = _resume_settling(sim, ckpt, key) if ckpt is not None else None
+    last = [time.monotonic()]
+
+    def save(loop: tuple[float, int, float]) -> None:
+        due = checkpoint_wall is not None and time.monotonic() - last[0] >= checkpoint_wall
+        if ckpt is not None and due:
+            save_checkpoint(ckpt, {"key": key, "loop": loop, "sim": sim.get_state()})
+            last[0] = time.monotonic()
+
+    t, steps, ratio = settle(sim, cfg, progress, min_time=None, start=start, on_check=save)
     surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
     return SettledBed(
         state=sim.state.ordered(),
@@ -329,10 +373,14 @@ def settled_bed(
     use_cache: bool = True,
     progress: Progress | None = None,
     intruder: tuple[Outline, float, float] | None = None,
+    checkpoint_wall: float | None = SETTLE_CHECKPOINT_WALL,
 ) -> SettledBed:
     """The settled bed for ``cfg`` (from the cache when there), without or with an intruder.
 
     ``intruder`` = (outline, x, y) settles the bed around a fixed intruder (``settle_with``).
+    With the cache, settling writes a checkpoint ``bed-KEY.settling.ckpt`` beside the bed
+    every ``checkpoint_wall`` seconds (None: never), and continues from one it finds there,
+    bit for bit: a killed settling loses at most that much work.
     """
     extra: dict = {}
     if intruder is not None:
@@ -340,13 +388,16 @@ def settled_bed(
         extra = {"intruder_prims": outline.prims.round(12).tolist(), "ix": ix, "iy": round(iy, 9)}
     key = _key(cfg, extra)
     path = cache_dir(cache) / f"bed-{key}.npz"
+    ckpt = path.with_name(f"bed-{key}.settling.ckpt")
     if use_cache and path.exists():
         bed = _load(path)
         if bed is not None and bed.key == key:
+            ckpt.unlink(missing_ok=True)  # left by a kill between saving the bed and this
             return bed
-    bed = _make_bed(cfg, key, progress, intruder)
+    bed = _make_bed(cfg, key, progress, intruder, ckpt if use_cache else None, checkpoint_wall)
     if use_cache:
         _save(path, bed)
+        ckpt.unlink(missing_ok=True)
     return bed
 
 

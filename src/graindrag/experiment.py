@@ -26,6 +26,7 @@ import xarray as xr
 from . import __version__
 from .analysis.blocking import block_mean_sem
 from .bed import (
+    SETTLE_CHECKPOINT_WALL,
     SettledBed,
     carve,
     check_depth,
@@ -122,11 +123,23 @@ class DragExperiment:
         check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
 
     # ------------------------------------------------------------------ phases
-    def prepare(self) -> tuple[Simulation, SettledBed, float]:
-        """Settled bed with the intruder in place and relaxed; returns (sim, bed, surface)."""
+    def prepare(
+        self, settle_checkpoint_wall: float | None = SETTLE_CHECKPOINT_WALL
+    ) -> tuple[Simulation, SettledBed, float]:
+        """Settled bed with the intruder in place and relaxed; returns (sim, bed, surface).
+
+        Settling a new bed checkpoints into the bed cache every ``settle_checkpoint_wall``
+        seconds (see :func:`graindrag.bed.settled_bed`).
+        """
         cfg = self.cfg
         x0 = cfg.resolved_start_x()
-        base = settled_bed(cfg, cache=self.cache, use_cache=self.use_cache, progress=self.progress)
+        base = settled_bed(
+            cfg,
+            cache=self.cache,
+            use_cache=self.use_cache,
+            progress=self.progress,
+            checkpoint_wall=settle_checkpoint_wall,
+        )
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height)
             state = carve(base.state, self.outline, x0, iy)
@@ -140,6 +153,7 @@ class DragExperiment:
                 use_cache=self.use_cache,
                 progress=self.progress,
                 intruder=(self.outline, x0, iy),
+                checkpoint_wall=settle_checkpoint_wall,
             )
             state = bed.state.copy()
         sim = self._simulation(state, (x0, iy))
@@ -216,7 +230,9 @@ class DragExperiment:
         and/or ``checkpoint_wall`` seconds of wall time (at the next sample), and when
         SIGTERM or SIGINT arrives (then :class:`RunInterrupted` is raised). ``resume``
         continues from that checkpoint, bitwise identical to an uninterrupted run, or returns
-        the finished result if ``out`` is already complete.
+        the finished result if ``out`` is already complete. Settling a new bed checkpoints
+        into the bed cache every ``min(checkpoint_wall, 60 s)`` whether or not ``out`` is
+        given (see :func:`graindrag.bed.settled_bed`).
         """
         cfg = self.cfg
         wall0 = time.perf_counter()
@@ -237,7 +253,10 @@ class DragExperiment:
             plan, recorders = payload["plan"], payload["recorders"]
             sim = self._restore(payload["sim"])
         else:
-            sim, bed, surface = self.prepare()
+            settle_wall = SETTLE_CHECKPOINT_WALL
+            if checkpoint_wall is not None:
+                settle_wall = min(checkpoint_wall, SETTLE_CHECKPOINT_WALL)
+            sim, bed, surface = self.prepare(settle_wall)
             sim.take_intruder_sums()  # discard what the relaxation accumulated
             sim.set_intruder_velocity(cfg.drag.speed, 0.0)
             plan = self.plan(sim, bed, surface)
