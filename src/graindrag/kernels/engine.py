@@ -8,15 +8,17 @@ One step of :func:`advance` (the order is the contract the rest of graindrag rel
    displacement since the last build exceeds skin/2; the intruder candidate list when the
    grains' and the intruder's displacements together exceed the intruder skin;
 3. forces at the new positions and the half-step velocities (as LAMMPS does): grain-grain
-   pairs in parallel over fixed chunks into per-chunk buffers (no races, deterministic for a
-   given chunk count), then walls, then the intruder contacts (serial, few grains), which also
-   accumulate the intruder's measurements;
+   pairs of the flat half list in parallel over fixed chunks, with halo buffers for partners
+   beyond a chunk (no races, deterministic for a given chunk count), then walls, then the
+   intruder contacts (serial, few grains), which also accumulate the intruder's measurements;
 4. second half kick, which also checks for non-finite or runaway velocities. Inside one
    :func:`advance` call it is fused with the first half kick of the next step (one memory
    pass, the same arithmetic: :func:`_kicks_drift`).
 
 Velocities are synchronised with positions at the end of each :func:`advance` call. Gravity
-enters as an acceleration, so ``frc`` holds contact forces only.
+enters as an acceleration, so ``frc`` holds contact forces only. Inside a call the loop works
+on per-grain rows ``gr`` (``layout.G_X`` ...: one 64-byte cache line per grain), copied from
+``dyn``/``prop`` at the start and back at the end.
 """
 
 from __future__ import annotations
