@@ -175,8 +175,11 @@ def _box_state() -> GrainState:
     )
 
 
-def _run_box(threads: int, steps: int) -> np.ndarray:
-    """Full model (damping, Coulomb friction, walls, gravity); final state in id order."""
+def _run_box(threads: int, steps: int, split: tuple[int, ...] = ()) -> np.ndarray:
+    """Full model (damping, Coulomb friction, walls, gravity); final state in id order.
+
+    ``split``: run in calls of these many steps first (observers split runs like this).
+    """
     sim = Simulation(
         _box_state(),
         dt=auto_dt(M_S, KAPPA, 2.0, 50.0),
@@ -185,7 +188,9 @@ def _run_box(threads: int, steps: int) -> np.ndarray:
         width=0.045,
         numerics=Numerics(threads=threads, dt_speed=2.0),
     )
-    sim.run(steps)
+    for part in split:
+        sim.run(part)
+    sim.run(steps - sum(split))
     assert sim.rebuilds > 5  # memory re-sorting happened during the run (measured 20)
     return sim.state.ordered().dyn
 
@@ -196,6 +201,13 @@ def test_bitwise_reproducible(threads: int) -> None:
     a = _run_box(threads, 400)
     b = _run_box(threads, 400)
     assert np.array_equal(a, b)  # fixed chunks, fixed summation order: exact
+
+
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=needs_two_threads)])
+def test_split_runs_are_bitwise_the_same(threads: int) -> None:
+    # the fused half kicks must not make a run depend on where it is cut into calls
+    whole = _run_box(threads, 400)
+    assert np.array_equal(whole, _run_box(threads, 400, split=(1, 37, 100, 2)))
 
 
 @needs_two_threads
