@@ -132,7 +132,10 @@ PAIR_BLOCK = 256
 _TINY_R2 = 1e-300
 # Compiler settings of the pair loop. ``error_model="numpy"`` removes the division-by-zero
 # branch that blocks vectorisation; the fast-math flags allow FMA contraction and
-# reassociation but keep NaN/inf semantics (a blow-up must still show as NaN).
+# reassociation but keep NaN/inf semantics (a blow-up must still show as NaN). Beware: a
+# jitted function that does not set ``fastmath`` inherits these flags when it is compiled as
+# a callee of the pair loop; anything but the contact law called from there must say
+# ``fastmath=False`` (the integrator must round the same everywhere, see _kicks_drift).
 _PAIR_JIT = dict(
     cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}
 )
