@@ -124,17 +124,37 @@ def test_energy_error_is_second_order(gas_runs: dict[float, GasRun]) -> None:
     assert 3.0 < ratio < 5.5
 
 
-def test_box_with_gravity_conserves_energy() -> None:
-    """~100 disks thrown down into the box: Hertz walls and gravity are conservative too."""
-    rng = np.random.default_rng(3)
-    n, columns, width = 100, 10, 0.04
+def _disks_in_columns(
+    seed: int,
+    n: int,
+    columns: int,
+    width: float,
+    dy: float,
+    velocity: tuple[float, float, float],
+    spin_sd: float | None,
+) -> GrainState:
+    """Bidisperse disks in jittered columns above the floor of a box of ``width``.
+
+    ``velocity`` = (sd of vx, mean of vy, sd of vy); spins normal with ``spin_sd`` (None: 0).
+    """
+    rng = np.random.default_rng(seed)
     large = rng.random(n) < 0.5
     r = np.where(large, R_L, R_S)
     m = np.where(large, M_L, M_S)
     k = np.arange(n)
     x = (k % columns + 0.5) * width / columns + rng.uniform(-3e-4, 3e-4, n)
-    y = 2.0e-3 + (k // columns) * 3.6e-3 + rng.uniform(-1e-4, 1e-4, n)
-    st = GrainState.from_arrays(x, y, r, m, rng.normal(0, 0.2, n), rng.normal(-0.5, 0.2, n))
+    y = 2.0e-3 + (k // columns) * dy + rng.uniform(-1e-4, 1e-4, n)
+    vx = rng.normal(0, velocity[0], n)
+    vy = rng.normal(velocity[1], velocity[2], n)
+    if spin_sd is None:
+        return GrainState.from_arrays(x, y, r, m, vx, vy)
+    return GrainState.from_arrays(x, y, r, m, vx, vy, rng.normal(0, spin_sd, n))
+
+
+def test_box_with_gravity_conserves_energy() -> None:
+    """~100 disks thrown down into the box: Hertz walls and gravity are conservative too."""
+    width = 0.04
+    st = _disks_in_columns(3, 100, 10, width, 3.6e-3, (0.2, -0.5, 0.2), spin_sd=None)
     sim = Simulation(
         st,
         dt=auto_dt(M_S, KAPPA, 2.0, 50.0),
@@ -162,17 +182,7 @@ def test_box_with_gravity_conserves_energy() -> None:
 
 # --------------------------------------------------------------------- determinism
 def _box_state() -> GrainState:
-    rng = np.random.default_rng(7)
-    n, columns, width = 120, 12, 0.045
-    large = rng.random(n) < 0.5
-    r = np.where(large, R_L, R_S)
-    m = np.where(large, M_L, M_S)
-    k = np.arange(n)
-    x = (k % columns + 0.5) * width / columns + rng.uniform(-3e-4, 3e-4, n)
-    y = 2.0e-3 + (k // columns) * 3.5e-3 + rng.uniform(-1e-4, 1e-4, n)
-    return GrainState.from_arrays(
-        x, y, r, m, rng.normal(0, 0.3, n), rng.normal(-0.3, 0.3, n), rng.normal(0, 100.0, n)
-    )
+    return _disks_in_columns(7, 120, 12, 0.045, 3.5e-3, (0.3, -0.3, 0.3), spin_sd=100.0)
 
 
 def _run_box(threads: int, steps: int, split: tuple[int, ...] = ()) -> np.ndarray:

@@ -71,7 +71,7 @@ N_PROF = 3
 # stats: int64 counters
 S_REBUILDS = 0
 S_INTRUDER_REBUILDS = 1
-S_CAPACITY = 2
+S_CAPACITY = 2  # slots of the flat pair list (grows on overflow)
 S_STEPS = 3
 N_STATS = 4
 
