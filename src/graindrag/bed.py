@@ -158,7 +158,13 @@ def settle_dt(cfg: RunConfig, height: float) -> float:
     if cfg.numerics.dt != "auto":
         return float(cfg.numerics.dt)
     speed = max(math.sqrt(2.0 * cfg.container.gravity * height), 1.0)
-    return auto_dt(min(cfg.grains.masses), cfg.contact.kappa, speed, cfg.numerics.dt_fraction)
+    return auto_dt(min(cfg.grains.masses), cfg.contact.kappa, speed, settle_fraction(cfg))
+
+
+def settle_fraction(cfg: RunConfig) -> float:
+    """``bed.settle_dt_fraction``, or ``numerics.dt_fraction`` when unset."""
+    fraction = cfg.bed.settle_dt_fraction
+    return cfg.numerics.dt_fraction if fraction is None else fraction
 
 
 def kinetic_ratio(state: GrainState, cfg: RunConfig) -> float:
@@ -229,9 +235,11 @@ def _key(cfg: RunConfig, extra: dict) -> str:
         "grains": cfg.grains.model_dump(),
         "contact": cfg.contact.model_dump(),
         "container": cfg.container.model_dump(),
-        "bed": cfg.bed.model_dump(exclude={"relax_time", "surface_column", "insertion"}),
+        "bed": cfg.bed.model_dump(
+            exclude={"relax_time", "surface_column", "insertion", "settle_dt_fraction"}
+        ),
         "dt": cfg.numerics.dt,
-        "dt_fraction": cfg.numerics.dt_fraction,
+        "dt_fraction": settle_fraction(cfg),
         "skin": cfg.numerics.skin,
         "threads": resolve_threads(cfg.numerics.threads),
         **extra,

@@ -182,6 +182,12 @@ class Bed(Section):
         ),
     )
     relax_time: Time = Field(0.02, ge=0.0, description="relaxation after the intruder is placed")
+    settle_dt_fraction: float | None = Field(
+        None,
+        ge=10.0,
+        le=1e6,
+        description="settling step t_c/settle_dt_fraction; default numerics.dt_fraction",
+    )
     surface_column: Length = Field(
         0.02, gt=0.0, description="column width for the free-surface height"
     )
@@ -225,6 +231,26 @@ class Numerics(Section):
     threads: int | None = Field(None, ge=1, le=1024, description="default: all cores")
     max_overlap: float = Field(0.6, gt=0.0, le=2.0, description="blow-up: overlap/radius")
     max_speed: Speed = Field(100.0, gt=0.0, description="blow-up: grain speed")
+    far_field: Literal["live", "frozen"] = Field(
+        "live",
+        description=(
+            "frozen: quiescent grains far from the intruder are held in place and woken when "
+            "the force on them changes (kernels/farfield.py); live: every grain is integrated"
+        ),
+    )
+    frozen_radius: Length = Field(
+        0.10, gt=0.0, le=100.0, description="no frozen grain within this distance of the intruder"
+    )
+    freeze_speed: Speed = Field(
+        5e-3, gt=0.0, le=10.0, description="a grain freezes below this speed (and spin speed r w)"
+    )
+    wake_fraction: float = Field(
+        0.25,
+        gt=0.0,
+        le=10.0,
+        description="wake when the net contact force departs by this fraction of the load scale",
+    )
+    freeze_interval: Time = Field(1e-3, gt=0.0, le=10.0, description="time between freeze checks")
 
 
 class RunConfig(Section):

@@ -172,6 +172,7 @@ class DragExperiment:
         start = sim.step
         x_start, iy = sim.intruder_position
         return {
+            "far_field_start": sim.far_field_counters(),
             "start_step": start,
             "t0": sim.time,
             "steps": steps,
@@ -332,6 +333,8 @@ class DragExperiment:
             cpu_s=float(cpu),
             drag_wall_s=float(wall_drag),
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
+            far_field=cfg.numerics.far_field,
+            **sim.far_field_stats(plan.get("far_field_start")),
             output=None,
         )
         return out
@@ -448,6 +451,11 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "cpu_s",
         "drag_wall_s",
         "particle_steps_per_s",
+        "far_field",
+        "moving_fraction_mean",
+        "frozen_events",
+        "wake_events",
+        "wake_rebuilds",
         "output",
     ]
     return {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}

@@ -40,12 +40,19 @@ from .kernels.layout import (
     N_ACC,
     N_DIAG,
     N_FRC,
+    N_FZ,
     N_G,
     N_IST,
     N_PROF,
     N_STATS,
     OK,
     OVERLAP_BLOWUP,
+    S_FREEZES,
+    S_MOVING_SUM,
+    S_NM,
+    S_STEPS,
+    S_WAKE_REBUILDS,
+    S_WAKES,
     X,
     Y,
 )
@@ -147,11 +154,13 @@ class Simulation:
         n = state.n
         self.frc = np.zeros((N_FRC, n))
         self.rows = np.zeros((n, N_G))  # the engine's per-grain working copy (not state)
+        self.fz = np.zeros((n, N_FZ))  # frozen-far-field rows, in the rows' order
         self.ref = np.zeros((2, n))
         self.pairs = np.zeros((2, 6 * max(n, 1)), dtype=np.int32)  # flat half list (i, j)
         self.seg = np.zeros((self.threads, 2), dtype=np.int64)  # each chunk's pair range
         self.buf = np.zeros((self.threads, N_FRC, n))  # per-chunk halo buffers, kept zero
         self.stats = np.zeros(N_STATS, dtype=np.int64)
+        self.stats[S_NM] = n
         self.diag = np.zeros(N_DIAG)
         self.acc = np.zeros(N_ACC)
         if intruder is not None:
@@ -173,6 +182,7 @@ class Simulation:
         )
         self.opt[engine.OPT_WALLS] = int(width is not None)
         self.opt[engine.OPT_INTRUDER] = int(intruder is not None)
+        self.opt[engine.OPT_FROZEN] = int(numerics.far_field == "frozen")
         self.par = np.zeros(engine.N_PAR)
         self.par[engine.PAR_DT] = self.dt
         self.par[engine.PAR_G] = self.gravity
@@ -183,6 +193,12 @@ class Simulation:
         self.par[engine.PAR_IREACH] = intruder.bounding_radius if intruder is not None else 0.0
         self.par[engine.PAR_MAX_OVERLAP] = numerics.max_overlap
         self.par[engine.PAR_MAX_SPEED] = numerics.max_speed
+        self.par[engine.PAR_FZ_RADIUS] = numerics.frozen_radius
+        self.par[engine.PAR_FZ_SPEED] = numerics.freeze_speed
+        self.par[engine.PAR_FZ_WAKE] = numerics.wake_fraction
+        self.par[engine.PAR_FZ_EVERY] = max(round(numerics.freeze_interval / self.dt), 1)
+        if numerics.far_field == "frozen":
+            self._check_frozen(numerics, contact)
         self._observers: list[_Scheduled] = []
         self._fresh = True
 
@@ -205,6 +221,24 @@ class Simulation:
             cp[row, law.MU] = mu
             cp[row, law.GAMMA_T] = c.gamma_t
         return cp
+
+    def _check_frozen(self, numerics: Numerics, contact: Contact) -> None:
+        """The frozen far field's parameters must keep frozen grains off the intruder and
+        above the friction chatter (see kernels/farfield.py)."""
+        least = self.par[engine.PAR_IREACH] + numerics.intruder_skin + 4 * self.par[
+            engine.PAR_R_MAX
+        ] + numerics.skin
+        if numerics.frozen_radius < least:
+            raise ValueError(
+                f"numerics.frozen_radius={numerics.frozen_radius:g} m must be >= {least:.3g} m "
+                "(intruder reach + numerics.intruder_skin + two grain diameters + skin)"
+            )
+        mu = max(contact.mu_grain, contact.mu_wall or 0.0)
+        if numerics.wake_fraction <= 2 * mu:
+            raise ValueError(
+                f"numerics.wake_fraction={numerics.wake_fraction:g} must be > 2 mu = {2 * mu:g}:"
+                " resting Coulomb contacts chatter by up to 2 mu F_n and would wake every grain"
+            )
 
     @staticmethod
     def _check_inside(state: GrainState, width: float | None) -> None:
@@ -281,6 +315,7 @@ class Simulation:
             self.state.dyn,
             self.state.prop,
             self.rows,
+            self.fz,
             self.frc,
             self.state.ids,
             self.ref,
@@ -328,7 +363,7 @@ class Simulation:
 
     # ----------------------------------------------------------------- exact checkpoints
     _STATE_ARRAYS = (
-        "frc", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
+        "frc", "fz", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
     )  # fmt: skip
 
     def get_state(self) -> dict[str, object]:
@@ -414,6 +449,35 @@ class Simulation:
     @property
     def rebuilds(self) -> int:
         return int(self.stats[0])
+
+    @property
+    def moving(self) -> int:
+        """Grains integrated now (all of them unless the far field is frozen)."""
+        return int(self.stats[S_NM])
+
+    def far_field_counters(self) -> list[int]:
+        """Raw counters (steps, moving-grain steps, freezes, wakes, wake rebuilds), to
+        measure a phase with :meth:`far_field_stats`."""
+        st = self.stats
+        return [int(st[k]) for k in (S_STEPS, S_MOVING_SUM, S_FREEZES, S_WAKES, S_WAKE_REBUILDS)]
+
+    def far_field_stats(self, since: list[int] | None = None) -> dict[str, float]:
+        """Moving fraction averaged over the steps (since ``since``, a
+        :meth:`far_field_counters` snapshot), grains frozen and woken."""
+        now = self.far_field_counters()
+        if since is not None:
+            now = [a - b for a, b in zip(now, since, strict=True)]
+        steps, moving, frozen, woken, rebuilds = now
+        return {
+            "moving_fraction_mean": float(moving) / (max(steps, 1) * self.state.n),
+            "frozen_events": frozen,
+            "wake_events": woken,
+            "wake_rebuilds": rebuilds,
+        }
+
+    def frozen_mask(self) -> np.ndarray:
+        """True for the frozen grains, in the state's (memory) order."""
+        return self.fz[:, 0] != 0.0
 
 
 def default_threads_env() -> int | None:

@@ -28,6 +28,7 @@ import math
 import numba as nb
 import numpy as np
 
+from . import farfield
 from .contact import (
     GAMMA_T,
     GRAIN_GRAIN,
@@ -83,9 +84,16 @@ from .layout import (
     P_FY,
     P_N,
     S_CAPACITY,
+    S_FREEZE_CHECKS,
+    S_FREEZES,
     S_INTRUDER_REBUILDS,
+    S_LAST_FREEZE,
+    S_MOVING_SUM,
+    S_NM,
     S_REBUILDS,
     S_STEPS,
+    S_WAKE_REBUILDS,
+    S_WAKES,
     TQ,
 )
 from .neighbors import build_intruder_list, chunk_bounds, rebuild_grain_list
@@ -100,14 +108,19 @@ PAR_R_MAX = 5
 PAR_IREACH = 6  # intruder bounding radius about its reference point
 PAR_MAX_OVERLAP = 7  # blow-up threshold: overlap / radius of the smaller body
 PAR_MAX_SPEED = 8  # blow-up threshold on grain speed (m/s)
-N_PAR = 9
+PAR_FZ_RADIUS = 9  # frozen far field: no frozen grain within this distance of the intruder
+PAR_FZ_SPEED = 10  # freeze below this speed
+PAR_FZ_WAKE = 11  # wake when the net force departs by this fraction of the load scale
+PAR_FZ_EVERY = 12  # steps between freeze checks
+N_PAR = 13
 
 # Indices into the int64 option vector ``opt``.
 OPT_CLAMP = 0  # 1: clamp attractive normal force at zero
 OPT_FRICTION = 1  # contact.COULOMB or contact.REGULARIZED
 OPT_WALLS = 2  # 1: walls present
 OPT_INTRUDER = 3  # 1: intruder present
-N_OPT = 4
+OPT_FROZEN = 4  # 1: frozen far field (kernels/farfield.py)
+N_OPT = 5
 
 
 @nb.njit(cache=True, inline="always")
@@ -142,13 +155,14 @@ _PAIR_JIT = dict(
 
 
 @nb.njit(**_PAIR_JIT)
-def _pair_chunk(gr, frc, pairs, p0, p1, hi, halo, cp, opt, par):
+def _pair_chunk(gr, frc, pairs, p0, p1, hi, lim, halo, cp, opt, par):
     """Forces of the pairs ``p0:p1`` (first members below ``hi``); returns (band top, excess).
 
     Each block of pairs is done in three loops: gather the pair data into small contiguous
     buffers, evaluate the contact law on them (branch-free and contiguous, so it compiles to
     SIMD; a listed pair not in contact gives exactly zero force), then scatter the forces.
-    Partners j >= hi go to ``halo`` instead of ``frc``.
+    Partners j >= hi go to ``halo`` instead of ``frc``; the band top counts those below
+    ``lim`` only (frozen partners, j >= nm, are folded by the boundary list).
     """
     clamp = opt[OPT_CLAMP] == 1
     model = opt[OPT_FRICTION]
@@ -231,27 +245,27 @@ def _pair_chunk(gr, frc, pairs, p0, p1, hi, halo, cp, opt, par):
                 halo[0, j] -= fx
                 halo[1, j] -= fy
                 halo[2, j] -= grj[q] * lf
-                if j >= top:
+                if j >= top and j < lim:
                     top = j + 1
     return top, worst
 
 
 @nb.njit(parallel=True, **_PAIR_JIT)
-def _pair_chunks_parallel(gr, frc, pairs, seg, buf, n, cp, opt, par, excess, band):
+def _pair_chunks_parallel(gr, frc, pairs, seg, buf, nm, cp, opt, par, excess, band):
     """One thread per chunk of :func:`pair_forces`."""
     nchunk = buf.shape[0]
-    bounds = chunk_bounds(n, nchunk)
+    bounds = chunk_bounds(nm, nchunk)
     for ch in nb.prange(nchunk):
         lo = bounds[ch]
         hi = bounds[ch + 1]
         frc[:, lo:hi] = 0.0
         band[ch], excess[ch] = _pair_chunk(
-            gr, frc, pairs, seg[ch, 0], seg[ch, 1], hi, buf[ch], cp, opt, par
+            gr, frc, pairs, seg[ch, 0], seg[ch, 1], hi, nm, buf[ch], cp, opt, par
         )
 
 
 @nb.njit(**_PAIR_JIT)
-def pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess):
+def pair_forces(gr, frc, pairs, seg, buf, n, nm, bnd, cp, opt, par, excess):
     """Grain-grain contact forces of the flat half list, into ``frc`` (overwritten).
 
     Grain data come from the working copy ``gr`` (layout.G_X...). Grains are split into fixed
@@ -262,19 +276,32 @@ def pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess):
     ``excess[c]`` gets the chunk's largest ``overlap - max_overlap * min(r_i, r_j)`` (> 0
     flags a blow-up; :func:`diagnostics.worst_overlap` then finds it). One chunk runs
     without the parallel machinery (about 10% faster on one thread).
+
+    With a frozen far field the chunks cover the moving grains ``[0, nm)`` only; the forces on
+    the frozen grains that touch them (``bnd``) are summed too (for the wake check).
     """
     nchunk = buf.shape[0]
     band = np.zeros(nchunk, dtype=np.int64)
+    for m in range(bnd.shape[0]):
+        j = bnd[m]
+        frc[FX, j] = 0.0
+        frc[FY, j] = 0.0
+        frc[TQ, j] = 0.0
     if nchunk == 1:
-        frc[:, :n] = 0.0
+        frc[:, :nm] = 0.0
         band[0], excess[0] = _pair_chunk(
-            gr, frc, pairs, seg[0, 0], seg[0, 1], n, buf[0], cp, opt, par
+            gr, frc, pairs, seg[0, 0], seg[0, 1], n, n, buf[0], cp, opt, par
         )
         return
-    _pair_chunks_parallel(gr, frc, pairs, seg, buf, n, cp, opt, par, excess, band)
-    bounds = chunk_bounds(n, nchunk)
+    _pair_chunks_parallel(gr, frc, pairs, seg, buf, nm, cp, opt, par, excess, band)
+    bounds = chunk_bounds(nm, nchunk)
     for ch in range(nchunk):
         for j in range(bounds[ch + 1], band[ch]):
+            for f in range(3):
+                frc[f, j] += buf[ch, f, j]
+                buf[ch, f, j] = 0.0
+        for m in range(bnd.shape[0]):
+            j = bnd[m]
             for f in range(3):
                 frc[f, j] += buf[ch, f, j]
                 buf[ch, f, j] = 0.0
@@ -443,11 +470,11 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
 
 @nb.njit(cache=True)
 def compute_forces(
-    gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc, faces, prof,
-    excess, diag,
+    gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc, faces,
+    prof, excess, diag,
 ):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check)."""
-    pair_forces(gr, frc, pairs, seg, buf, n, cp, opt, par, excess)
+    pair_forces(gr, frc, pairs, seg, buf, n, nm, bnd, cp, opt, par, excess)
     wmax = 0.0
     wa = -1
     wb = -1
@@ -589,22 +616,22 @@ def copy_rows(dyn, prop, gr, n, nchunk, into_rows):
 
 @nb.njit(cache=True)
 def advance(
-    dyn, prop, gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init,
+    dyn, prop, gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces,
+    prof, stats, diag, nsteps, init,
 ):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
     The loop works on ``gr``, loaded from ``dyn`` and ``prop`` at the start and stored back
-    before returning. ``init`` rebuilds the lists and computes the forces first (needed after
-    any change of the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs``
-    may be a new, larger array. On a blow-up the state is left at the failing step and ``diag``
-    describes it.
+    before returning; ``fz`` holds the frozen-far-field rows (permuted with ``gr``).
+    ``init`` rebuilds the lists and computes the forces first (needed after any change of
+    the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs`` may be a new,
+    larger array. On a blow-up the state is left at the failing step and ``diag`` describes it.
     """
     n = gr.shape[0]
     nchunk = buf.shape[0]
     copy_rows(dyn, prop, gr, n, nchunk, True)
     status, done, pairs = _steps(
-        gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+        gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
         stats, diag, nsteps, init,
     )  # fmt: skip
     copy_rows(dyn, prop, gr, n, nchunk, False)
@@ -612,88 +639,186 @@ def advance(
 
 
 @nb.njit(cache=True)
+def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze, recheck):
+    """Grain-list rebuild: the live one, or the frozen far field's partitioned one (with a
+    freeze check when ``freeze``; every frozen grain rechecked when ``recheck``, after a change
+    from outside). Returns ``(pairs, nm, bnd)``."""
+    n = gr.shape[0]
+    nchunk = seg.shape[0]
+    stats[S_REBUILDS] += 1
+    if opt[OPT_FROZEN] == 0:
+        pairs = rebuild_grain_list(gr, ids, ref, n, par[PAR_R_MAX], par[PAR_SKIN], pairs, seg,
+                                   nchunk)  # fmt: skip
+        return pairs, n, np.empty(0, dtype=np.int64)
+    first = stats[S_FREEZE_CHECKS] == 0
+    interval = (stats[S_STEPS] - stats[S_LAST_FREEZE]) * par[PAR_DT]
+    if freeze:
+        stats[S_FREEZE_CHECKS] += 1
+        stats[S_LAST_FREEZE] = stats[S_STEPS]
+    # no intruder: no distance rule
+    radius = par[PAR_FZ_RADIUS] + 2.0 * par[PAR_ISKIN] if opt[OPT_INTRUDER] == 1 else 0.0
+    pairs, nm, bnd, frozen_now = farfield.rebuild_frozen(
+        gr, fz, frc, ids, ref, n, pairs, seg, nchunk, cp, opt[OPT_CLAMP] == 1,
+        opt[OPT_WALLS] == 1, par[PAR_WIDTH], par[PAR_G], par[PAR_R_MAX], par[PAR_SKIN],
+        ist[I_X], ist[I_Y], radius, par[PAR_FZ_SPEED], par[PAR_FZ_WAKE], freeze, interval,
+        first, recheck,
+    )  # fmt: skip
+    stats[S_FREEZES] += frozen_now
+    stats[S_NM] = nm
+    return pairs, nm, bnd
+
+
+@nb.njit(cache=True)
 def _steps(
-    gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
+    gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
     stats, diag, nsteps, init,
 ):  # fmt: skip
-    """The step loop of :func:`advance`, on the working copy ``gr``."""
+    """The step loop of :func:`advance`, on the working copy ``gr``.
+
+    With the frozen far field (``opt[OPT_FROZEN]``), three things are added to the order of
+    the module docstring, all in :mod:`.farfield`: a freeze check at a rebuild every
+    ``PAR_FZ_EVERY`` steps; before the forces, frozen grains near the intruder are woken at
+    its candidate rebuild; after the forces, frozen grains whose net force departed from
+    their reference are woken, and then the lists and forces of that step are redone (the
+    intruder's accumulators restored first) before the second half kick.
+    """
     n = gr.shape[0]
     nchunk = buf.shape[0]
     dt = par[PAR_DT]
     g = par[PAR_G]
     skin = par[PAR_SKIN]
     iskin = par[PAR_ISKIN]
-    r_max = par[PAR_R_MAX]
     reach = par[PAR_IREACH]
     width = par[PAR_WIDTH]
     vmax2 = par[PAR_MAX_SPEED] ** 2
     has_intruder = opt[OPT_INTRUDER] == 1
     has_walls = opt[OPT_WALLS] == 1
+    frozen = opt[OPT_FROZEN] == 1
+    every = int(par[PAR_FZ_EVERY])
+    wake_radius = par[PAR_FZ_RADIUS] + iskin
+    wake_fraction = par[PAR_FZ_WAKE]
     excess = np.zeros(nchunk)
     disp = np.zeros(nchunk)
     bad = np.full(nchunk, -1, dtype=np.int64)
     ilist = np.empty(0, dtype=np.int64)
     wl = np.empty(0, dtype=np.int64)
+    bnd = np.empty(0, dtype=np.int64)
+    saved = np.empty(0)
+    nm = int(stats[S_NM]) if frozen else n
     maxdisp = 0.0
     if init:
-        pairs = rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk)
-        stats[S_REBUILDS] += 1
+        pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats,
+                                  False, True)  # fmt: skip
     else:
         for i in range(n):
             ddx = gr[i, G_X] - ref[0, i]
             ddy = gr[i, G_Y] - ref[1, i]
             maxdisp = max(maxdisp, math.sqrt(ddx * ddx + ddy * ddy))
+        if frozen:
+            bnd = farfield.boundary_list(pairs, seg, n, nm)
     if has_walls:
-        wl = wall_candidates(gr, n, width, skin)
+        wl = wall_candidates(gr, nm, width, skin)
     if has_intruder:
         ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
     if init:
         # forces of the current state, nothing else
         status = compute_forces(
-            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
         if status != OK:
             return _fail(status, 0, diag, ids), 0, pairs
+        if frozen:
+            farfield.wake_check(frc, fz, bnd, wake_fraction)  # takes pending references
     # the second half kick of a step is fused with the first of the next (pending)
     pending = False
     for step in range(nsteps):
         if pending:
-            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, True)
+            _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, True, True)
             status = _first_bad(gr, bad, diag)
             if status != OK:
-                _undo_kick_drift(gr, frc, n, dt, g)
+                _undo_kick_drift(gr, frc, nm, dt, g)
                 return _fail(status, step, diag, ids), step, pairs
         else:
-            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, False, True)
+            _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, False, True)
         ist[I_X] += dt * ist[I_VX]
         ist[I_Y] += dt * ist[I_VY]
         maxdisp = math.sqrt(disp.max())
-        if 2.0 * maxdisp > skin:
-            pairs = rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk)
-            stats[S_REBUILDS] += 1
+        freeze_due = frozen and stats[S_STEPS] - stats[S_LAST_FREEZE] >= every
+        relisted = False
+        if 2.0 * maxdisp > skin or freeze_due:
+            pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
+                                      stats, freeze_due, False)  # fmt: skip
             maxdisp = 0.0
             if has_walls:
-                wl = wall_candidates(gr, n, width, skin)
+                wl = wall_candidates(gr, nm, width, skin)
             if has_intruder:
                 ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
+                relisted = True
         elif has_intruder:
             moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
             if moved + maxdisp + ist[I_DISP0] > iskin:
                 ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
+                relisted = True
+        if frozen and relisted:
+            # the candidate list was just rebuilt: wake what the intruder approaches
+            woke = farfield.wake_near(gr, fz, n, nm, ist[I_X], ist[I_Y], wake_radius)
+            if woke > 0:
+                stats[S_WAKES] += woke
+                stats[S_WAKE_REBUILDS] += 1
+                pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
+                                          stats, False, False)  # fmt: skip
+                maxdisp = 0.0
+                if has_walls:
+                    wl = wall_candidates(gr, nm, width, skin)
+                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
+        if frozen:
+            saved = np.concatenate((acc, faces.ravel(), prof.ravel()))
         status = compute_forces(
-            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, cp, opt, par, acc,
+            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc,
             faces, prof, excess, diag,
         )  # fmt: skip
+        if frozen and status == OK:
+            woke = farfield.wake_check(frc, fz, bnd, wake_fraction)
+            while woke > 0:
+                stats[S_WAKES] += woke
+                stats[S_WAKE_REBUILDS] += 1
+                _restore(saved, acc, faces, prof)
+                pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
+                                          stats, False, False)  # fmt: skip
+                maxdisp = 0.0
+                if has_walls:
+                    wl = wall_candidates(gr, nm, width, skin)
+                if has_intruder:
+                    ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
+                status = compute_forces(
+                    gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par,
+                    acc, faces, prof, excess, diag,
+                )  # fmt: skip
+                if status != OK:
+                    break
+                woke = farfield.wake_check(frc, fz, bnd, wake_fraction)
         stats[S_STEPS] += 1
+        stats[S_MOVING_SUM] += nm
         if status != OK:
-            _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, False)
+            _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, True, False)
             return _fail(status, step + 1, diag, ids), step + 1, pairs
         pending = True
     if pending:
-        _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, False)
+        _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, True, False)
         status = _first_bad(gr, bad, diag)
         if status != OK:
             return _fail(status, nsteps, diag, ids), nsteps, pairs
     stats[S_CAPACITY] = pairs.shape[1]
+    stats[S_NM] = nm
     return OK, nsteps, pairs
+
+
+@nb.njit(cache=True)
+def _restore(saved, acc, faces, prof):
+    """Put back the intruder accumulators saved before a force evaluation that is redone."""
+    na = acc.shape[0]
+    nf = faces.size
+    acc[:] = saved[:na]
+    faces.ravel()[:] = saved[na : na + nf]
+    prof.ravel()[:] = saved[na + nf :]

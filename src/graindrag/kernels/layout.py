@@ -73,7 +73,25 @@ S_REBUILDS = 0
 S_INTRUDER_REBUILDS = 1
 S_CAPACITY = 2  # slots of the flat pair list (grows on overflow)
 S_STEPS = 3
-N_STATS = 4
+S_NM = 4  # moving grains (all of them unless the far field is frozen): memory rows [0, nm)
+S_MOVING_SUM = 5  # sum over steps of the moving grains
+S_WAKES = 6  # grains woken
+S_FREEZES = 7  # grains frozen
+S_FREEZE_CHECKS = 8
+S_LAST_FREEZE = 9  # step (S_STEPS) of the last freeze check
+S_WAKE_REBUILDS = 10  # rebuilds forced by wakes
+N_STATS = 11
+
+# fz: (N, N_FZ) frozen-far-field rows, permuted with the grain rows (kernels/farfield.py)
+FZ_FLAG = 0  # 0 moving, 1 frozen, 2 frozen with its reference force pending, 3/4 transient
+FZ_RX = 1  # reference net contact force (frozen)
+FZ_RY = 2
+FZ_S = 3  # load scale m g + sum of elastic contact forces when it froze
+FZ_HX = 4  # held force: elastic forces of frozen neighbours and walls
+FZ_HY = 5
+FZ_PX = 6  # position at the last freeze check (mean speed)
+FZ_PY = 7
+N_FZ = 8
 
 # diag: float64 diagnostics of a failure
 D_STEP = 0  # step index within the advance call
