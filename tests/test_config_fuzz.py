@@ -7,8 +7,8 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graindrag.cli import ALIASES, InputError, build_config
 from graindrag.config import RunConfig
+from graindrag.configure import ALIASES, InputError, build_config
 
 NAMES = sorted(ALIASES) + [
     "contact.kappa",

@@ -8,22 +8,20 @@ reaches every other option. Bad input ends with a one-line error and exit code 2
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import sys
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from pydantic import ValidationError
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from .config import RunConfig, validation_message
+from .config import RunConfig
+from .configure import InputError, build_config, default_output, load_toml, parse_sets
 
 app = typer.Typer(
     add_completion=False,
@@ -31,95 +29,6 @@ app = typer.Typer(
     help="graindrag: intruders dragged through 2D granular media (soft-sphere DEM).",
 )
 err = Console(stderr=True)
-
-RUN_FLAGS = ("shape", "speed", "depth", "grains", "width", "travel", "seed", "threads", "dt")
-ALIASES = {
-    "shape": "intruder.shape",
-    "diameter": "intruder.diameter",
-    "speed": "drag.speed",
-    "depth": "drag.depth",
-    "travel": "drag.travel",
-    "start_x": "drag.start_x",
-    "grains": "bed.grains",
-    "seed": "bed.seed",
-    "width": "container.width",
-    "threads": "numerics.threads",
-    "dt": "numerics.dt",
-}
-
-
-class InputError(ValueError):
-    """Bad input from the command line or a config file."""
-
-
-def _suggest(name: str, options: list[str]) -> str:
-    close = difflib.get_close_matches(name, options, n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _section_fields(section: str) -> list[str]:
-    model = RunConfig.model_fields[section].annotation
-    return list(model.model_fields)  # type: ignore[union-attr]
-
-
-def nested_from_flat(flat: dict[str, Any], origin: str) -> dict[str, dict[str, Any]]:
-    """Turn run-flag names and dotted keys into RunConfig sections, checking every name."""
-    sections = list(RunConfig.model_fields)
-    out: dict[str, dict[str, Any]] = {}
-    for key, value in flat.items():
-        dotted = ALIASES.get(key, key)
-        if "." not in dotted:
-            raise InputError(
-                f"unknown key {key!r} in {origin}{_suggest(key, list(ALIASES) + sections)}"
-            )
-        section, name = dotted.split(".", 1)
-        if section not in sections:
-            raise InputError(
-                f"unknown section {section!r} in {origin}{_suggest(section, sections)}"
-            )
-        fields = _section_fields(section)
-        if name not in fields:
-            raise InputError(f"unknown key {section}.{name} in {origin}{_suggest(name, fields)}")
-        out.setdefault(section, {})[name] = value
-    return out
-
-
-def load_toml(path: Path) -> dict[str, Any]:
-    """Flat ``name -> value`` mapping from a TOML file (tables become dotted names)."""
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"config file {path} is not valid TOML: {exc}") from None
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            for sub, v in value.items():
-                flat[f"{key}.{sub}"] = v
-        else:
-            flat[key] = value
-    return flat
-
-
-def parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items or []:
-        if "=" not in item:
-            raise InputError(f"--set needs section.name=value, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
-    return out
-
-
-def build_config(flat: dict[str, Any], origin: str = "the command line") -> RunConfig:
-    """Validated RunConfig, or InputError with every problem on one line each."""
-    nested = nested_from_flat(flat, origin)
-    try:
-        return RunConfig.model_validate(nested)
-    except ValidationError as exc:
-        raise InputError(validation_message(exc)) from None
-
 
 def _progress_callback(progress: Progress):
     tasks: dict[str, int] = {}
@@ -213,6 +122,9 @@ def run(
     shape: Annotated[
         str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon")
     ] = None,
+    diameter: Annotated[
+        str | None, Opt(help='intruder diameter, e.g. "2.54 cm" (reference length of every shape)')
+    ] = None,
     speed: Annotated[str | None, Opt(help='drag speed, e.g. "103 cm/s" (SI if no unit)')] = None,
     depth: Annotated[
         str | None, Opt(help='depth below the settled surface, e.g. "3.75 cm"')
@@ -225,7 +137,9 @@ def run(
     dt: Annotated[str | None, Opt(help='time step, "auto" (t_c/50) or a time')] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
-    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    set_: Annotated[
+        list[str] | None, Opt("--set", help="section.name=value (lists: [[0,0],[0.01,0],...])")
+    ] = None,
     json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
     cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
     no_cache: Annotated[bool, Opt("--no-cache", help="do not read or write the bed cache")] = False,
@@ -243,6 +157,7 @@ def run(
         flat: dict[str, Any] = load_toml(config) if config else {}
         given = {
             "shape": shape,
+            "diameter": diameter,
             "speed": speed,
             "depth": depth,
             "grains": grains,
@@ -274,13 +189,6 @@ def run(
         checkpoint_every=checkpoint_every,
         checkpoint_wall=checkpoint_wall if checkpoint_wall > 0 else None,
     )
-
-
-def default_output(cfg: RunConfig) -> Path:
-    """``graindrag-out/<shape>-V<cm/s>-D<cm>-s<seed>.nc``."""
-    v = cfg.drag.speed * 100
-    d = cfg.drag.depth * 100
-    return Path("graindrag-out") / f"{cfg.intruder.shape}-V{v:g}-D{d:g}-s{cfg.bed.seed}.nc"
 
 
 DEMO = {

@@ -36,6 +36,7 @@ from .bed import (
 )
 from .checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from .config import RunConfig, flatten_for_attrs
+from .configure import config_from_overrides
 from .intruder import Outline, make_outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
 from .measure import FlowField, IntruderRecorder, SnapshotRecorder
@@ -455,36 +456,6 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
 
 def _plain(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
-
-
-def config_from_overrides(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
-    """A RunConfig from flat names (``speed``, ``depth``, ``shape``, ``grains``, ``width``,
-    ``travel``, ``seed``, ``threads``, ...) or dotted ``section.name`` keys."""
-    data = base.model_dump() if base is not None else {}
-    aliases = {
-        "speed": "drag.speed",
-        "depth": "drag.depth",
-        "travel": "drag.travel",
-        "start_x": "drag.start_x",
-        "shape": "intruder.shape",
-        "diameter": "intruder.diameter",
-        "grains": "bed.grains",
-        "seed": "bed.seed",
-        "width": "container.width",
-        "threads": "numerics.threads",
-        "dt": "numerics.dt",
-    }
-    for key, value in overrides.items():
-        if value is None:
-            continue
-        dotted = aliases.get(key, key)
-        if "." not in dotted:
-            raise ValueError(
-                f"unknown run parameter {key!r}; use one of {sorted(aliases)} or section.name"
-            )
-        section, name = dotted.split(".", 1)
-        data.setdefault(section, {})[name] = value
-    return RunConfig.model_validate(data)
 
 
 def run(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from graindrag.cli import InputError, default_output
+from graindrag.configure import InputError, default_output
 from graindrag.study import spec as sp
 from graindrag.study.spec import (
     SpecError,

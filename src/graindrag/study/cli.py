@@ -36,7 +36,7 @@ def _fail(exc: Exception) -> None:
 
 
 def _input_errors() -> tuple[type[Exception], ...]:
-    from ..cli import InputError
+    from ..configure import InputError
     from .spec import SpecError
 
     return (InputError, SpecError)
@@ -66,7 +66,7 @@ def sweep(
     quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
 ) -> None:
     """Run a study (grid of drag runs) on Dask; finished runs are skipped when run again."""
-    from ..cli import parse_sets
+    from ..configure import parse_sets
     from .spec import build_spec, parse_list, parse_seeds
     from .sweep import read_spec
     from .sweep import sweep as run_sweep

@@ -62,6 +62,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import Length, RunConfig, Shape, Speed, validation_message
+from ..configure import build_config, run_file_name
 
 __all__ = [
     "PRESETS",
@@ -106,7 +107,7 @@ class RunPoint(BaseModel):
 
 def run_name(point: RunPoint) -> str:
     """``<shape>-V<cm/s>-D<cm>-s<seed>.nc``, the same name ``graindrag run`` gives by default."""
-    return f"{point.shape}-V{point.speed * 100:g}-D{point.depth * 100:g}-s{point.seed}.nc"
+    return run_file_name(point.shape, point.speed, point.depth, point.seed)
 
 
 def _unique(values: Iterable[Any]) -> list[Any]:
@@ -195,8 +196,6 @@ class StudySpec(BaseModel):
 
     def config(self, point: RunPoint) -> RunConfig:
         """The full, validated config of one run (``InputError`` on a bad parameter)."""
-        from ..cli import build_config  # late: graindrag.cli imports this package's cli
-
         flat = {
             **self.run_params(),
             "shape": point.shape,
