@@ -102,21 +102,38 @@ def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_pat
     _same_arrays(reference, out)
 
 
+# `graindrag run` with an observer that sends the process SIGTERM at the 5th drag sample (of
+# 40): the signal lands mid-drag on any machine, however fast, and the CLI handles it as usual
+TERM_SCRIPT = """
+import os, signal, sys
+import xarray as xr
+import graindrag.experiment as ex
+from graindrag.cli import app
+
+class TermAtSample:
+    def __init__(self):
+        self.n = 0
+    def __call__(self, sim):
+        self.n += 1
+        if self.n == 5:
+            os.kill(os.getpid(), signal.SIGTERM)
+    def dataset(self):
+        return xr.Dataset()
+
+init = ex.DragExperiment.__init__
+ex.DragExperiment.__init__ = lambda self, *a, **k: init(self, *a, observers=[TermAtSample()], **k)
+app(sys.argv[1:], prog_name="graindrag")
+"""
+
+
 def test_sigterm_writes_checkpoint_and_resumes(reference, env, tmp_path) -> None:
     out = tmp_path / "term.nc"
     ckpt = out.parent / (out.name + ".ckpt")
-    proc = subprocess.Popen(
-        _cmd(out, "--checkpoint-every", "500"), env=env, stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    # wait until the drag runs (its first periodic checkpoint appears), however slow start-up is
-    deadline = time.monotonic() + 300
-    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=600)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before SIGTERM arrived (machine much faster than assumed)")
+    cmd = [sys.executable, "-c", TERM_SCRIPT, "run", *RUN, "--out", str(out)]
+    proc = subprocess.run(
+        [*cmd, "--checkpoint-every", "500"], env=env, capture_output=True, text=True, timeout=600
+    )
+    stderr = proc.stderr
     assert proc.returncode == 128 + signal.SIGTERM, stderr
     assert ckpt.exists() and "--resume" in stderr
     done = subprocess.run(_cmd(out, "--resume"), env=env, capture_output=True, timeout=600)
@@ -154,12 +171,21 @@ SETTLE_CFG = {
     "drag": {"travel": 0.02, "depth": 0.01},
     "numerics": {"threads": 1},
 }
+# settling that SIGKILLs itself right after its third checkpoint (checks 3 of >= 10): the kill
+# lands mid-settling on any machine, however fast
 SETTLE_SCRIPT = """
-import json, sys
-from graindrag.bed import settled_bed
+import json, os, signal, sys
+import graindrag.bed as bed
 from graindrag.config import RunConfig
-settled_bed(RunConfig.model_validate(json.loads(sys.argv[1])), cache=sys.argv[2],
-            checkpoint_wall=0.0)
+save, written = bed.save_checkpoint, []
+def save_then_die(*args, **kwargs):
+    save(*args, **kwargs)
+    written.append(1)
+    if len(written) == 3:
+        os.kill(os.getpid(), signal.SIGKILL)
+bed.save_checkpoint = save_then_die
+bed.settled_bed(RunConfig.model_validate(json.loads(sys.argv[1])), cache=sys.argv[2],
+                checkpoint_wall=0.0)
 """
 
 
@@ -170,20 +196,12 @@ def test_killed_settling_resumes_bitwise(tmp_path) -> None:
     cfg = RunConfig.model_validate(SETTLE_CFG)
     reference = settled_bed(cfg, cache=tmp_path / "ref", checkpoint_wall=None)
     cache = tmp_path / "killed"
-    proc = subprocess.Popen(
+    proc = subprocess.run(
         [sys.executable, "-c", SETTLE_SCRIPT, json.dumps(SETTLE_CFG), str(cache)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+        capture_output=True,
+        timeout=600,
     )
-    deadline = time.monotonic() + 300
-    while proc.poll() is None and time.monotonic() < deadline:
-        if any(cache.glob("bed-*.settling.ckpt")):
-            break
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=60)
-    if proc.returncode == 0:
-        pytest.skip("settling finished before the kill (machine much faster than assumed)")
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     assert any(cache.glob("bed-*.settling.ckpt")) and not any(cache.glob("bed-*.npz"))
     reports: list[float] = []
     resumed = settled_bed(

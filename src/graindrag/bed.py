@@ -28,7 +28,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -292,6 +292,60 @@ def _load(path: Path) -> SettledBed | None:
         from_cache=True,
         intruder_y=meta["intruder_y"],
     )
+
+
+def save_bed(bed: SettledBed, path: str | os.PathLike[str]) -> Path:
+    """Write ``bed`` to ``path`` (``.npz`` of plain arrays + JSON metadata, atomically)."""
+    path = Path(path)
+    _save(path, bed)
+    return path
+
+
+def load_bed(path: str | os.PathLike[str]) -> SettledBed:
+    """A bed written by :func:`save_bed` (or a cache entry); BedError if it cannot be read."""
+    path = Path(path)
+    if not path.exists():
+        raise BedError(f"bed file {path} does not exist")
+    bed = _load(path)
+    if bed is None:
+        raise BedError(
+            f"bed file {path} is not a graindrag bed (format {BED_FORMAT}, written by save_bed)"
+        )
+    return replace(bed, from_cache=False)
+
+
+def bed_from_arrays(
+    x: np.ndarray,
+    y: np.ndarray,
+    radius: np.ndarray,
+    mass: np.ndarray,
+    *,
+    width: float,
+    vx: np.ndarray | None = None,
+    vy: np.ndarray | None = None,
+    spin: np.ndarray | None = None,
+    surface_column: float = 0.02,
+) -> SettledBed:
+    """A bed from your own grains (SI units) in a box ``width`` wide, floor at y = 0.
+
+    The free surface is measured as for a settled bed (see the module doc). The grains are
+    taken as they are: settle them first if they are not at rest.
+    """
+    if not (math.isfinite(width) and width > 0):
+        raise BedError(f"width must be > 0 m, got {width}")
+    try:
+        state = GrainState.from_arrays(x, y, radius, mass, vx, vy, spin)
+    except ValueError as exc:
+        raise BedError(f"bad bed arrays: {exc}") from None
+    px, py, r = state.dyn[X], state.dyn[Y], state.radius
+    if np.any(px - r < 0) or np.any(px + r > width) or np.any(py - r < 0):
+        raise BedError(f"every grain must lie inside the box 0 <= x <= {width:g} m, y >= 0")
+    surface = free_surface_height(state, width, surface_column)
+    digest = hashlib.sha256(state.dyn.tobytes() + state.prop.tobytes()).hexdigest()[:20]
+    return SettledBed(
+        state=state, surface_height=surface, settle_time=0.0, settle_steps=0,
+        ke_ratio=math.nan, dt=math.nan, key=f"arrays-{digest}",
+    )  # fmt: skip
 
 
 def _resume_settling(sim: Simulation, ckpt: Path, key: str) -> tuple[float, int, float] | None:

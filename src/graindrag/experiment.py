@@ -15,7 +15,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,10 +27,12 @@ from . import __version__
 from .analysis.blocking import block_mean_sem
 from .bed import (
     SETTLE_CHECKPOINT_WALL,
+    BedError,
     SettledBed,
     carve,
     check_depth,
     free_surface_height,
+    load_bed,
     settled_bed,
     surface_upper_bound,
 )
@@ -39,12 +41,14 @@ from .config import RunConfig, flatten_for_attrs
 from .configure import config_from_overrides
 from .intruder import Outline, make_outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
-from .measure import FlowField, IntruderRecorder, SnapshotRecorder
+from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+from .measure.protocol import check_recorder
 from .physics import froude, hertz_contact_time
 from .simulation import Simulation, auto_dt, check_dt
 from .state import GrainState
 
 Progress = Callable[[float, float, str], None]
+BedSource = SettledBed | str | os.PathLike[str]
 
 
 def outline_from_config(cfg: RunConfig) -> Outline:
@@ -105,23 +109,56 @@ class RunResult:
 
 
 class DragExperiment:
-    """A drag run described by a :class:`RunConfig`; ``run()`` executes it."""
+    """A drag run described by a :class:`RunConfig`; ``run()`` executes it.
+
+    ``observers``: your own recorders (see :mod:`graindrag.measure.protocol`), called every
+    sample after the built-in ones; their variables go into the result. ``bed``: a
+    :class:`~graindrag.bed.SettledBed` (e.g. from :func:`~graindrag.bed.bed_from_arrays`) or
+    the path of one written by :func:`~graindrag.bed.save_bed`, used instead of generating
+    and settling ``cfg.bed`` (``bed.insertion`` must then be ``carve``). ``outline``: an
+    :class:`~graindrag.intruder.Outline` used instead of ``cfg.intruder``'s shape
+    (``intruder.diameter`` stays the reference length: default start_x, transient, Froude).
+    """
 
     def __init__(
         self,
         cfg: RunConfig,
         *,
-        cache: str | os.PathLike | None = None,
+        cache: str | os.PathLike[str] | None = None,
         use_cache: bool = True,
         progress: Progress | None = None,
+        observers: Sequence[Recorder] = (),
+        bed: BedSource | None = None,
+        outline: Outline | None = None,
     ) -> None:
         self.cfg = cfg
         self.cache = cache
         self.use_cache = use_cache
         self.progress = progress
-        self.outline = outline_from_config(cfg)
+        for k, obs in enumerate(observers):
+            check_recorder(obs, f"observers[{k}]")
+        self.observers = list(observers)
+        if outline is not None and not isinstance(outline, Outline):
+            raise TypeError(f"outline must be a graindrag.Outline, got {type(outline).__name__}")
+        self.custom_outline = outline is not None
+        self.outline = outline if outline is not None else outline_from_config(cfg)
+        self.bed_source: str | None = None
+        self.bed: SettledBed | None = None
+        if bed is not None:
+            if cfg.bed.insertion != "carve":
+                raise BedError(
+                    "a given bed needs bed.insertion='carve' (settle_with settles a new bed "
+                    f"around the intruder), got {cfg.bed.insertion!r}"
+                )
+            if isinstance(bed, SettledBed):
+                self.bed, self.bed_source = bed, bed.key
+            else:
+                self.bed, self.bed_source = load_bed(bed), str(bed)
         self.dt = drag_dt(cfg)
-        check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
+        if self.bed is not None:
+            check_depth(cfg, self.outline, self.bed.surface_height)
+        else:
+            check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
 
     # ------------------------------------------------------------------ phases
     def prepare(
@@ -134,13 +171,16 @@ class DragExperiment:
         """
         cfg = self.cfg
         x0 = cfg.resolved_start_x()
-        base = settled_bed(
-            cfg,
-            cache=self.cache,
-            use_cache=self.use_cache,
-            progress=self.progress,
-            checkpoint_wall=settle_checkpoint_wall,
-        )
+        if self.bed is not None:
+            base = self.bed
+        else:
+            base = settled_bed(
+                cfg,
+                cache=self.cache,
+                use_cache=self.use_cache,
+                progress=self.progress,
+                checkpoint_wall=settle_checkpoint_wall,
+            )
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height)
             state = carve(base.state, self.outline, x0, iy)
@@ -186,12 +226,13 @@ class DragExperiment:
             ),
         }
 
-    def recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
-        """The run's observers (forces and profiles, flow fields, snapshots) for ``plan``."""
+    def recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
+        """The run's recorders for ``plan``: the built-in ones (forces and profiles, flow
+        fields, snapshots), then the user's observers (``observer0``, ``observer1`` ...)."""
         cfg = self.cfg
         t0 = plan["t0"]
         transient_time = cfg.resolved_transient() / cfg.drag.speed
-        return {
+        built: dict[str, Recorder] = {
             "forces": IntruderRecorder(
                 self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"]
             ),
@@ -200,6 +241,23 @@ class DragExperiment:
             ),
             "snaps": SnapshotRecorder(plan["snap_steps"], t0),
         }
+        built.update({f"observer{k}": obs for k, obs in enumerate(self.observers)})
+        return built
+
+    def _restored_recorders(self, plan: dict[str, Any], saved: dict[str, Any]) -> dict[str, Any]:
+        """This run's recorders, each with the state a checkpoint saved for it."""
+        recorders = self.recorders(plan)
+        for name, rec in recorders.items():
+            has_state = callable(getattr(rec, "state_dict", None))
+            if not has_state:
+                continue  # stateless: used as given
+            if name not in saved:
+                raise CheckpointError(
+                    f"the checkpoint holds no state for recorder {name!r} "
+                    f"({type(rec).__name__}); resume with the observers of the interrupted run"
+                )
+            recorders[name] = type(rec).from_state(saved[name])  # type: ignore[attr-defined]
+        return recorders
 
     def _simulation(self, state: GrainState, position: tuple[float, float]) -> Simulation:
         """The drag-phase Simulation of this run's config for ``state``."""
@@ -246,12 +304,14 @@ class DragExperiment:
         config_text = cfg.model_dump_json()
         if resume and ckpt is not None and ckpt.exists():
             payload = load_checkpoint(ckpt)
-            if payload["config"] != config_text:
+            same_outline = np.array_equal(payload.get("outline"), self.outline.prims)
+            if payload["config"] != config_text or not same_outline:
                 raise CheckpointError(
                     f"checkpoint {ckpt} belongs to a different configuration; use the same "
                     "flags as the interrupted run, or delete the checkpoint"
                 )
-            plan, recorders = payload["plan"], payload["recorders"]
+            plan = payload["plan"]
+            recorders = self._restored_recorders(plan, payload["recorders"])
             sim = self._restore(payload["sim"])
         else:
             settle_wall = SETTLE_CHECKPOINT_WALL
@@ -270,6 +330,7 @@ class DragExperiment:
             report = every * max(steps // (200 * every), 1)
             sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
         guard = _Checkpointer(ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall)
+        guard.outline = self.outline.prims
         sim.attach(guard, every, origin)
         wall_drag = time.perf_counter()
         with guard.signals():
@@ -289,11 +350,22 @@ class DragExperiment:
                 ckpt.unlink()
         return RunResult(dataset=ds, summary=summary, path=path)
 
-    def _dataset(self, recorders: dict[str, Any]) -> xr.Dataset:
-        """The result dataset from the recorders (see the result schema in the README)."""
-        forces, flow, snaps = recorders["forces"], recorders["flow"], recorders["snaps"]
-        ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override")
-        ds.attrs = {"field_samples": flow.samples}
+    def _dataset(self, recorders: dict[str, Recorder]) -> xr.Dataset:
+        """The result dataset: every recorder's variables merged (see the README's schema)."""
+        parts: list[xr.Dataset] = []
+        owner: dict[str, str] = {}
+        for name, rec in recorders.items():
+            part = rec.dataset()
+            if not isinstance(part, xr.Dataset):
+                raise TypeError(f"recorder {name!r}.dataset() must return an xarray.Dataset")
+            for var in part.data_vars:
+                if var in owner:
+                    raise ValueError(
+                        f"recorders {owner[var]!r} and {name!r} both write the variable {var!r}"
+                    )
+                owner[str(var)] = name
+            parts.append(part)
+        ds = xr.merge(parts, combine_attrs="drop_conflicts")
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
         pts = self.outline.boundary_points(200)
@@ -350,6 +422,10 @@ class DragExperiment:
                 continue
             attrs[key] = int(value) if isinstance(value, bool) else value
         attrs.update({f"config.{k}": v for k, v in flatten_for_attrs(self.cfg).items()})
+        if self.custom_outline:
+            attrs["intruder_outline"] = f"custom ({self.outline.name})"
+        if self.bed_source is not None:
+            attrs["bed_source"] = self.bed_source
         return attrs
 
 
@@ -374,14 +450,20 @@ class _Checkpointer:
         self.last_step: int | None = None
         self.last_wall = time.monotonic()
         self.signum: int | None = None
+        self.outline: np.ndarray | None = None
 
     def write(self, sim: Simulation) -> None:
         save_checkpoint(
             self.path,
             {
                 "config": self.config_text,
+                "outline": self.outline,
                 "plan": self.plan,
-                "recorders": self.recorders,
+                "recorders": {
+                    name: rec.state_dict()
+                    for name, rec in self.recorders.items()
+                    if callable(getattr(rec, "state_dict", None))
+                },
                 "sim": sim.get_state(),
             },
         )
@@ -461,12 +543,22 @@ def _plain(value: Any) -> Any:
 def run(
     cfg: RunConfig | None = None,
     *,
-    out: str | os.PathLike | None = None,
-    cache: str | os.PathLike | None = None,
+    out: str | os.PathLike[str] | None = None,
+    cache: str | os.PathLike[str] | None = None,
     progress: Progress | None = None,
     resume: bool = False,
+    observers: Sequence[Recorder] = (),
+    bed: BedSource | None = None,
+    outline: Outline | None = None,
     **overrides: Any,
 ) -> RunResult:
-    """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``."""
+    """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``.
+
+    ``overrides`` are flat names (``speed``, ``depth``, ``shape``, ``diameter``, ``grains``,
+    ``width``, ``travel``, ``seed``, ``threads``, ``dt``) or ``section.name`` keys, over
+    ``cfg``. ``observers``, ``bed`` and ``outline``: see :class:`DragExperiment`.
+    """
     cfg = config_from_overrides(cfg, **overrides) if overrides or cfg is None else cfg
-    return DragExperiment(cfg, cache=cache, progress=progress).run(out, resume=resume)
+    exp = DragExperiment(cfg, cache=cache, progress=progress, observers=observers, bed=bed,
+                         outline=outline)  # fmt: skip
+    return exp.run(out, resume=resume)

@@ -193,6 +193,22 @@ class Outline:
         object.__setattr__(self, "area", area)
         object.__setattr__(self, "bounding_radius", _bounding_radius(prims))
 
+    @classmethod
+    def from_pieces(
+        cls,
+        pieces: list[np.ndarray] | np.ndarray,
+        face_names: tuple[str, ...] | list[str] = ("surface",),
+        name: str = "custom",
+    ) -> Outline:
+        """An outline from rows made by :func:`segment`, :func:`arc` and :func:`ellipse_piece`.
+
+        The pieces must chain counter-clockwise (each ends where the next starts, the last
+        where the first starts), or be one closed piece; ``face_names[k]`` names face id k.
+        Raises ValueError naming the broken invariant.
+        """
+        rows = np.atleast_2d(np.asarray(pieces, dtype=np.float64))
+        return cls(rows, name, tuple(face_names))
+
     def closest_point(self, x: float, y: float) -> tuple[float, float, float, float, float, int]:
         """``(cx, cy, nx, ny, signed_dist, k)`` for a body-frame point, see the kernel."""
         cx, cy, nx, ny, sd, k = closest_point(self.prims, float(x), float(y))
@@ -239,6 +255,56 @@ class Outline:
                 pts.append(np.column_stack([cx + c * u - s * v, cy + s * u + c * v]))
         out = np.concatenate(pts, axis=0)
         return np.concatenate([out, out[:1]], axis=0)
+
+
+def _point(name: str, value: tuple[float, float] | np.ndarray) -> tuple[float, float]:
+    p = np.asarray(value, dtype=np.float64)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name} must be a finite point (x, y) in m, got {value!r}")
+    return float(p[0]), float(p[1])
+
+
+def segment(
+    start: tuple[float, float] | np.ndarray, end: tuple[float, float] | np.ndarray, face: int = 0
+) -> np.ndarray:
+    """A straight piece from ``start`` to ``end`` (body frame, m) on face ``face``."""
+    x0, y0 = _point("start", start)
+    x1, y1 = _point("end", end)
+    if (x0, y0) == (x1, y1):
+        raise ValueError(f"a segment needs two different points, got {start!r} twice")
+    return np.array([SEGMENT, x0, y0, x1, y1, 0.0, 0.0, float(face)])
+
+
+def arc(
+    center: tuple[float, float] | np.ndarray,
+    radius: float,
+    theta_start: float,
+    theta_span: float,
+    face: int = 0,
+) -> np.ndarray:
+    """A circular piece, counter-clockwise from ``theta_start`` over ``theta_span`` (rad,
+    0 < span <= 2 pi; 2 pi is a whole circle) about ``center`` (m)."""
+    cx, cy = _point("center", center)
+    r = _positive("radius", radius)
+    t0 = _finite("theta_start", theta_start)
+    span = _finite("theta_span", theta_span)
+    if not 0.0 < span <= TWO_PI:
+        raise ValueError(f"theta_span must be in (0, 2 pi] rad, got {span!r}")
+    return np.array([ARC, cx, cy, r, t0, span, 0.0, float(face)])
+
+
+def ellipse_piece(
+    center: tuple[float, float] | np.ndarray,
+    semi_a: float,
+    semi_b: float,
+    angle: float = 0.0,
+    face: int = 0,
+) -> np.ndarray:
+    """A whole ellipse (a closed piece, an outline by itself), ``a`` axis at ``angle`` (rad)."""
+    cx, cy = _point("center", center)
+    a = _positive("semi_a", semi_a)
+    b = _positive("semi_b", semi_b)
+    return np.array([ELLIPSE, cx, cy, a, b, _finite("angle", angle), 0.0, float(face)])
 
 
 def _positive(name: str, value: float, unit: str = "m") -> float:

@@ -8,10 +8,20 @@ grains on the intruder*. Drag is its component opposite to the intruder's veloci
 when it resists; the intruder moves along +x, so drag = -F_x). Lift is its vertical component
 (positive upwards). Angles phi on the intruder are measured about its reference point, 0 at
 the leading point (+x), counter-clockwise, bins over [-pi, pi).
+
+Every observer follows the recorder protocol of :mod:`graindrag.measure.protocol` (called every
+sample, contributes variables to the result), which user measurements follow too.
 """
 
 from .fields import FlowField
 from .intruder import IntruderRecorder
+from .protocol import CheckpointableRecorder, Recorder
 from .snapshots import SnapshotRecorder
 
-__all__ = ["FlowField", "IntruderRecorder", "SnapshotRecorder"]
+__all__ = [
+    "CheckpointableRecorder",
+    "FlowField",
+    "IntruderRecorder",
+    "Recorder",
+    "SnapshotRecorder",
+]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import xarray as xr
 
@@ -48,7 +50,32 @@ class FlowField:
         )
         self.samples += 1
 
+    _SCALARS = ("nx", "ny", "cell", "x0", "y0", "start_time", "samples")
+    _ARRAYS = ("count", "svx", "svy", "sarea")
+
+    def state_dict(self) -> dict[str, Any]:
+        """The grid and the sums so far, as arrays and plain values (for checkpoints)."""
+        out: dict[str, Any] = {k: getattr(self, k) for k in self._SCALARS}
+        out.update({k: getattr(self, k).copy() for k in self._ARRAYS})
+        return out
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> FlowField:
+        """The field :meth:`state_dict` describes."""
+        nx, ny, cell = int(state["nx"]), int(state["ny"]), float(state["cell"])
+        field = cls((nx * cell, ny * cell), cell, float(state["start_time"]))
+        for k in cls._SCALARS:
+            setattr(field, k, state[k])
+        field.nx, field.ny, field.samples = nx, ny, int(state["samples"])
+        for k in cls._ARRAYS:
+            value = np.array(state[k], dtype=float)
+            if value.shape != (ny, nx):
+                raise ValueError(f"flow-field state {k} has shape {value.shape}, not {(ny, nx)}")
+            setattr(field, k, value)
+        return field
+
     def dataset(self) -> xr.Dataset:
+        """Number density, area fraction and mean velocities per cell (NaN where empty)."""
         cell_area = self.cell**2
         n = max(self.samples, 1)
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import xarray as xr
 
@@ -55,6 +57,31 @@ class IntruderRecorder:
     @property
     def samples(self) -> int:
         return len(self.time)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything recorded so far, as arrays and plain values (for checkpoints)."""
+        return {
+            "face_names": list(self.face_names),
+            "bins": self.bins,
+            "t0": self.t0,
+            "x0": self.x0,
+            "time": np.array(self.time, dtype=float),
+            "disp": np.array(self.disp, dtype=float),
+            "totals": np.array(self.totals, dtype=float).reshape(-1, A_STEPS + 1),
+            "faces": np.array(self.faces, dtype=float).reshape(-1, len(self.face_names), 3),
+            "prof": np.array(self.prof, dtype=float).reshape(-1, self.bins, 3),
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> IntruderRecorder:
+        """The recorder :meth:`state_dict` describes."""
+        rec = cls(tuple(state["face_names"]), int(state["bins"]), state["t0"], state["x0"])
+        rec.time = [float(v) for v in state["time"]]
+        rec.disp = [float(v) for v in state["disp"]]
+        rec.totals = list(np.array(state["totals"], dtype=float))
+        rec.faces = list(np.array(state["faces"], dtype=float))
+        rec.prof = list(np.array(state["prof"], dtype=float))
+        return rec
 
     def dataset(self) -> xr.Dataset:
         """Time series, face and angular profile variables (drag = -F_x, lift = F_y)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import xarray as xr
 
@@ -40,7 +42,25 @@ class SnapshotRecorder:
             }
         )
 
+    def state_dict(self) -> dict[str, Any]:
+        """The schedule and the configurations stored so far (for checkpoints)."""
+        return {
+            "steps": sorted(self.steps),
+            "t0": self.t0,
+            "records": [dict(r) for r in self.records],
+            "radius": self.radius,
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> SnapshotRecorder:
+        """The recorder :meth:`state_dict` describes."""
+        rec = cls([int(s) for s in state["steps"]], state["t0"])
+        rec.records = [dict(r) for r in state["records"]]
+        rec.radius = None if state["radius"] is None else np.asarray(state["radius"])
+        return rec
+
     def dataset(self) -> xr.Dataset:
+        """Grain positions, velocities, spins and force magnitudes per stored snapshot."""
         if not self.records:
             return xr.Dataset()
         rec = self.records
