@@ -2,31 +2,87 @@
 
 ``graindrag.run(speed="103 cm/s", depth="3.75 cm", shape="circle", ...)`` runs one drag
 experiment; :class:`graindrag.DragExperiment` and :class:`graindrag.RunConfig` give full
-control. Heavy modules (Numba kernels) load on first use.
+control. Bring your own measurement (``observers=[...]``, see :class:`graindrag.Recorder`),
+bed (``bed=graindrag.bed_from_arrays(...)`` or ``bed="bed.npz"``) or intruder
+(``outline=graindrag.Outline.from_pieces([graindrag.segment(...), graindrag.arc(...)])``);
+read results back with :func:`graindrag.read_result`. Heavy modules (Numba kernels) load on
+first use.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 try:
     __version__ = version("graindrag")
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["DragExperiment", "RunConfig", "RunResult", "Simulation", "__version__", "run"]
+#: public name -> module that defines it (imported on first use)
+_PUBLIC = {
+    "run": "experiment",
+    "DragExperiment": "experiment",
+    "RunResult": "experiment",
+    "RunConfig": "config",
+    "Simulation": "simulation",
+    "read_result": "io",
+    "Outline": "intruder",
+    "make_outline": "intruder",
+    "segment": "intruder",
+    "arc": "intruder",
+    "ellipse_piece": "intruder",
+    "Recorder": "measure",
+    "IntruderRecorder": "measure",
+    "FlowField": "measure",
+    "SnapshotRecorder": "measure",
+    "SettledBed": "bed",
+    "bed_from_arrays": "bed",
+    "load_bed": "bed",
+    "save_bed": "bed",
+    "InputError": "configure",
+}
+
+__all__ = [
+    "DragExperiment",
+    "FlowField",
+    "InputError",
+    "IntruderRecorder",
+    "Outline",
+    "Recorder",
+    "RunConfig",
+    "RunResult",
+    "SettledBed",
+    "Simulation",
+    "SnapshotRecorder",
+    "__version__",
+    "arc",
+    "bed_from_arrays",
+    "ellipse_piece",
+    "load_bed",
+    "make_outline",
+    "read_result",
+    "run",
+    "save_bed",
+    "segment",
+]
+
+if TYPE_CHECKING:
+    from .bed import SettledBed, bed_from_arrays, load_bed, save_bed
+    from .config import RunConfig
+    from .configure import InputError
+    from .experiment import DragExperiment, RunResult, run
+    from .intruder import Outline, arc, ellipse_piece, make_outline, segment
+    from .io import read_result
+    from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+    from .simulation import Simulation
 
 
 def __getattr__(name: str) -> Any:
-    if name in ("run", "DragExperiment", "RunResult"):
-        from . import experiment
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'graindrag' has no attribute {name!r}")
+    return getattr(import_module(f".{module}", __name__), name)
 
-        return getattr(experiment, name)
-    if name == "RunConfig":
-        from .config import RunConfig
 
-        return RunConfig
-    if name == "Simulation":
-        from .simulation import Simulation
-
-        return Simulation
-    raise AttributeError(f"module 'graindrag' has no attribute {name!r}")
+def __dir__() -> list[str]:
+    return __all__

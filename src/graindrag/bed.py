@@ -337,9 +337,9 @@ def bed_from_arrays(
         state = GrainState.from_arrays(x, y, radius, mass, vx, vy, spin)
     except ValueError as exc:
         raise BedError(f"bad bed arrays: {exc}") from None
-    px, py, r = state.dyn[X], state.dyn[Y], state.radius
-    if np.any(px - r < 0) or np.any(px + r > width) or np.any(py - r < 0):
-        raise BedError(f"every grain must lie inside the box 0 <= x <= {width:g} m, y >= 0")
+    px, py = state.dyn[X], state.dyn[Y]
+    if np.any(px < 0) or np.any(px > width) or np.any(py < 0):
+        raise BedError(f"every grain centre must lie inside the box 0 <= x <= {width:g} m, y >= 0")
     surface = free_surface_height(state, width, surface_column)
     digest = hashlib.sha256(state.dyn.tobytes() + state.prop.tobytes()).hexdigest()[:20]
     return SettledBed(

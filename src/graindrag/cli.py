@@ -30,6 +30,7 @@ app = typer.Typer(
 )
 err = Console(stderr=True)
 
+
 def _progress_callback(progress: Progress):
     tasks: dict[str, int] = {}
 
