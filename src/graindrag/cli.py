@@ -57,18 +57,25 @@ def _make_progress(enabled: bool) -> Progress:
     )
 
 
+def _json_clean(values: dict[str, Any]) -> dict[str, Any]:
+    """NaN and infinities as null (JSON has neither)."""
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in values.items()
+    }
+
+
+def _table(values: dict[str, Any], title: str) -> Table:
+    table = Table(title=title, show_header=False)
+    for key, value in values.items():
+        table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
+    return table
+
+
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     if as_json:
-        clean = {
-            k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in summary.items()
-        }
-        print(json.dumps(clean, sort_keys=False))
+        print(json.dumps(_json_clean(summary), sort_keys=False))
         return
-    table = Table(title="graindrag run", show_header=False)
-    for key, value in summary.items():
-        table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
-    Console().print(table)
+    Console().print(_table(summary, "graindrag run"))
 
 
 def _fail(exc: Exception) -> None:
@@ -273,6 +280,71 @@ def export(
     except (ResultFileError, InputError, ValueError) as exc:
         _fail(exc)
     err.print("written: " + ", ".join(str(p) for p in paths))
+
+
+def _show_result(path: Path, as_json: bool) -> None:
+    """The summary table of ``graindrag run`` and the run's configuration, from the file."""
+    from .experiment import summary_from_attrs
+    from .io import ResultFileError, read_result
+
+    try:
+        ds = read_result(path)
+    except ResultFileError as exc:
+        _fail(exc)
+    attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
+    summary = summary_from_attrs(ds)
+    summary["output"] = str(path)  # where the file is now
+    summary.update({k: attrs[k] for k in ("intruder_outline", "bed_source") if k in attrs})
+    config = {k.removeprefix("config."): v for k, v in attrs.items() if k.startswith("config.")}
+    if as_json:
+        print(json.dumps({**_json_clean(summary), "config": _json_clean(config)}))
+        return
+    Console().print(_table(summary, f"graindrag run: {path}"))
+    Console().print(_table(config, "configuration"))
+
+
+def _show_study(folder: Path, as_json: bool) -> None:
+    """The runs of a study directory and their state (done, partial, missing)."""
+    from .study.spec import SpecError
+    from .study.sweep import read_spec, run_states
+
+    try:
+        spec = read_spec(folder)
+        if spec is None:
+            raise InputError(
+                f"{folder} is a directory without study.json: give a result file (.nc) or the "
+                "directory of a study made by graindrag sweep"
+            )
+        states = run_states(spec, folder)
+    except (InputError, SpecError, ValueError) as exc:
+        _fail(exc)
+    counts = {s: sum(1 for _, st, _ in states if st == s) for s in ("done", "partial", "missing")}
+    if as_json:
+        runs = [
+            {"name": t.name, "state": st, "note": note, **t.point.model_dump()}
+            for t, st, note in states
+        ]
+        print(json.dumps({"study": spec.name, "out": str(folder), **counts, "runs": runs}))
+        return
+    table = Table(title=f"study {spec.name!r} in {folder}")
+    for column in ("run", "state", "note"):
+        table.add_column(column)
+    for task, state, note in states:
+        table.add_row(task.name, state, note or "")
+    Console().print(table)
+    Console().print(", ".join(f"{n} {s}" for s, n in counts.items()), highlight=False)
+
+
+@app.command()
+def show(
+    path: Annotated[Path, typer.Argument(help="a result file (.nc) or a study directory")],
+    json_: Annotated[bool, Opt("--json", help="print one line of JSON")] = False,
+) -> None:
+    """Summary and configuration of a stored run, or the runs of a study and their state."""
+    if path.is_dir():
+        _show_study(path, json_)
+    else:
+        _show_result(path, json_)
 
 
 def _register_study_commands() -> None:

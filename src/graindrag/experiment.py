@@ -533,7 +533,10 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "particle_steps_per_s",
         "output",
     ]
-    return {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+    out = {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+    if "bed_from_cache" in out:  # NetCDF stores the boolean as 0/1
+        out["bed_from_cache"] = bool(out["bed_from_cache"])
+    return out
 
 
 def _plain(value: Any) -> Any:

@@ -55,6 +55,7 @@ __all__ = [
     "config_mismatch",
     "plan",
     "run_done",
+    "run_states",
     "run_task",
     "settle_task",
     "sweep",
@@ -176,6 +177,25 @@ def plan(spec: StudySpec, out: Path) -> list[RunTask]:
         RunTask(point=p, config=cfg, path=runs / run_name(p), cost=estimated_cost(cfg))
         for p, cfg in zip(spec.points(), configs, strict=True)
     ]
+
+
+def run_states(spec: StudySpec, out: Path) -> list[tuple[RunTask, str, str | None]]:
+    """Each planned run with its state and a note: ``done`` (a complete file of this config),
+    ``partial`` (a checkpoint or an incomplete file: the next sweep continues or redoes it)
+    or ``missing`` (no file, or one of another config, which the next sweep redoes)."""
+    from ..checkpoint import checkpoint_path
+
+    states: list[tuple[RunTask, str, str | None]] = []
+    for task in plan(spec, out):
+        if run_done(task.path, task.config):
+            states.append((task, "done", None))
+        elif checkpoint_path(task.path).exists():
+            states.append((task, "partial", "checkpoint present"))
+        elif task.path.exists() and not is_complete(task.path):
+            states.append((task, "partial", "incomplete or corrupt file"))
+        else:
+            states.append((task, "missing", redo_reason(task.path, task.config)))
+    return states
 
 
 def bed_group(cfg: RunConfig) -> str:
