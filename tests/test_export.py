@@ -172,8 +172,9 @@ def test_write_snapshot_errors(synthetic_result: xr.Dataset, tmp_path: Path) -> 
 
 
 def test_ase_reads_extxyz(synthetic_result: xr.Dataset, tmp_path: Path) -> None:
-    ase_io = pytest.importorskip("ase.io")
-    extxyz = pytest.importorskip("ase.io.extxyz")
+    # ase is in the test extra: a missing ase fails here instead of skipping
+    import ase.io as ase_io
+    from ase.io import extxyz
 
     def parser(line: str) -> dict[str, object]:
         # ASE turns "species" into chemical symbols, and "L" is none: read it as a plain column

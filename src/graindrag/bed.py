@@ -30,6 +30,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -212,7 +213,7 @@ def settle(
             )
         before = sim.state.ordered().dyn[[X, Y]] if coarse else None
         sim.run(check_every)
-        if coarse:
+        if before is not None:
             ratio = coarse_kinetic_ratio(sim.state, before, interval, cfg)
         else:
             ratio = kinetic_ratio(sim.state, cfg)
@@ -384,7 +385,7 @@ def _make_bed(
     x, y = random_disks(radii, (0.0, cfg.container.width, 0.0, height), rng, exclusion)
     state = GrainState.from_arrays(x, y, radii, masses)
     dt = settle_dt(cfg, height)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if intruder is not None:
         outline, ix, iy = intruder
         kwargs = {"intruder": outline, "intruder_position": (ix, iy)}

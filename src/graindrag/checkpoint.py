@@ -96,8 +96,9 @@ def _serialise(payload: dict[str, Any]) -> bytes:
     arrays: dict[str, np.ndarray] = {}
     tree = _encode({"graindrag_version": __version__, **payload}, arrays, "payload")
     meta = json.dumps(tree, allow_nan=True).encode()
+    entries: dict[str, Any] = {_META: np.frombuffer(meta, dtype=np.uint8), **arrays}
     buf = io.BytesIO()
-    np.savez(buf, **{_META: np.frombuffer(meta, dtype=np.uint8)}, **arrays)
+    np.savez(buf, **entries)
     return buf.getvalue()
 
 

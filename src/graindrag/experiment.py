@@ -304,7 +304,10 @@ class DragExperiment:
         config_text = cfg.model_dump_json()
         if resume and ckpt is not None and ckpt.exists():
             payload = load_checkpoint(ckpt)
-            same_outline = np.array_equal(payload.get("outline"), self.outline.prims)
+            saved_outline = payload.get("outline")
+            same_outline = saved_outline is not None and np.array_equal(
+                saved_outline, self.outline.prims
+            )
             if payload["config"] != config_text or not same_outline:
                 raise CheckpointError(
                     f"checkpoint {ckpt} belongs to a different configuration; use the same "

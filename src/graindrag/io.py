@@ -66,7 +66,7 @@ def _netcdf_attr(key: str, value: object) -> object:
 def _encoding(ds: xr.Dataset) -> dict[str, dict[str, object]]:
     """zlib level 4 for large float variables: fields and snapshots dominate the file size."""
     return {
-        name: {"zlib": True, "complevel": COMPRESS_LEVEL}
+        str(name): {"zlib": True, "complevel": COMPRESS_LEVEL}
         for name, v in ds.variables.items()
         if np.issubdtype(v.dtype, np.floating) and v.size > COMPRESS_MIN_SIZE
     }
@@ -117,7 +117,7 @@ def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     tmp = final.parent / f".{final.name}.{os.getpid()}-{secrets.token_hex(4)}{PARTIAL_SUFFIX}"
     try:
         with local_write_locks():
-            out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))
+            out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))  # type: ignore[call-overload]
         _fsync_path(tmp)
         os.replace(tmp, final)
     except BaseException:
