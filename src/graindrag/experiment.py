@@ -332,8 +332,10 @@ class DragExperiment:
             progress = self.progress
             report = every * max(steps // (200 * every), 1)
             sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
-        guard = _Checkpointer(ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall)
-        guard.outline = self.outline.prims
+        guard = _Checkpointer(
+            ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall,
+            outline=self.outline.prims,
+        )  # fmt: skip
         sim.attach(guard, every, origin)
         wall_drag = time.perf_counter()
         with guard.signals():
@@ -443,7 +445,9 @@ class RunInterrupted(RuntimeError):
 class _Checkpointer:
     """Observer writing checkpoints on a step or wall-time cadence and on SIGTERM/SIGINT."""
 
-    def __init__(self, path, plan, recorders, config_text, every_steps, every_wall) -> None:
+    def __init__(
+        self, path, plan, recorders, config_text, every_steps, every_wall, *, outline=None
+    ) -> None:
         self.path = path
         self.plan = plan
         self.recorders = recorders
@@ -453,7 +457,7 @@ class _Checkpointer:
         self.last_step: int | None = None
         self.last_wall = time.monotonic()
         self.signum: int | None = None
-        self.outline: np.ndarray | None = None
+        self.outline: np.ndarray | None = outline  # the intruder's prims, checked on resume
 
     def write(self, sim: Simulation) -> None:
         save_checkpoint(
