@@ -77,3 +77,13 @@ def test_study_does_not_import_the_cli() -> None:
         "assert 'graindrag.cli' not in sys.modules, 'study imports graindrag.cli'"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+
+
+def test_a_study_takes_a_polygon_outline_from_flat_names() -> None:
+    from graindrag.study.spec import StudySpec
+
+    vertices = parse_sets(["intruder.vertices=[[-0.01,-0.01],[0.01,-0.01],[0,0.01]]"])
+    spec = StudySpec(shapes=["polygon"], speeds=[0.5], depths=[0.05], params=vertices)
+    (cfg,) = spec.check()
+    assert cfg.intruder.shape == "polygon" and len(cfg.intruder.vertices) == 3
+    assert cfg.intruder.vertices[1] == (0.01, -0.01)
