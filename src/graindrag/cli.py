@@ -142,7 +142,12 @@ def run(
     travel: Annotated[str | None, Opt(help="distance dragged (default 270 d_small)")] = None,
     seed: Annotated[int | None, Opt(help="bed seed (independent runs)")] = None,
     threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
-    dt: Annotated[str | None, Opt(help='time step, "auto" (t_c/50) or a time')] = None,
+    dt: Annotated[
+        str | None, Opt(help='time step, "auto" (t_c/numerics.dt_fraction) or a time')
+    ] = None,
+    far_field: Annotated[
+        str | None, Opt(help="live (every grain integrated) or frozen (quiescent far field held)")
+    ] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
     set_: Annotated[
@@ -174,6 +179,7 @@ def run(
             "seed": seed,
             "threads": threads,
             "dt": dt,
+            "far_field": far_field,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))

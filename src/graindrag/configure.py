@@ -38,6 +38,7 @@ __all__ = [
 #: The flags of ``graindrag run`` that set a config value (in the order of ``--help``).
 RUN_FLAGS = (
     "shape", "diameter", "speed", "depth", "grains", "width", "travel", "seed", "threads", "dt",
+    "far_field",
 )  # fmt: skip
 #: Short names and the ``section.name`` keys they stand for.
 ALIASES: dict[str, str] = {
@@ -52,6 +53,7 @@ ALIASES: dict[str, str] = {
     "width": "container.width",
     "threads": "numerics.threads",
     "dt": "numerics.dt",
+    "far_field": "numerics.far_field",
 }
 #: Where ``graindrag run`` writes when no ``--out`` is given.
 DEFAULT_OUTPUT_DIR = Path("graindrag-out")

@@ -76,6 +76,7 @@ from .layout import (
     I_Y,
     I_YREF,
     N_DYN,
+    N_FZ,
     N_G,
     NONFINITE,
     OK,
@@ -639,7 +640,8 @@ def advance(
 
 
 @nb.njit(cache=True)
-def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze, recheck):
+def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze, recheck,
+             work, iwork):  # fmt: skip
     """Grain-list rebuild: the live one, or the frozen far field's partitioned one (with a
     freeze check when ``freeze``; every frozen grain rechecked when ``recheck``, after a change
     from outside). Returns ``(pairs, nm, bnd)``."""
@@ -661,7 +663,7 @@ def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze
         gr, fz, frc, ids, ref, n, pairs, seg, nchunk, cp, opt[OPT_CLAMP] == 1,
         opt[OPT_WALLS] == 1, par[PAR_WIDTH], par[PAR_G], par[PAR_R_MAX], par[PAR_SKIN],
         ist[I_X], ist[I_Y], radius, par[PAR_FZ_SPEED], par[PAR_FZ_WAKE], freeze, interval,
-        first, recheck,
+        first, recheck, work, iwork,
     )  # fmt: skip
     stats[S_FREEZES] += frozen_now
     stats[S_NM] = nm
@@ -705,10 +707,13 @@ def _steps(
     bnd = np.empty(0, dtype=np.int64)
     saved = np.empty(0)
     nm = int(stats[S_NM]) if frozen else n
+    # scratch of the partitioned re-sort, reused by every rebuild of this call
+    work = np.empty((n if frozen else 0, N_G + N_FZ + 1))
+    iwork = np.empty((3, n if frozen else 0), dtype=np.int64)
     maxdisp = 0.0
     if init:
         pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats,
-                                  False, True)  # fmt: skip
+                                  False, True, work, iwork)  # fmt: skip
     else:
         for i in range(n):
             ddx = gr[i, G_X] - ref[0, i]
@@ -748,7 +753,7 @@ def _steps(
         relisted = False
         if 2.0 * maxdisp > skin or freeze_due:
             pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                      stats, freeze_due, False)  # fmt: skip
+                                      stats, freeze_due, False, work, iwork)  # fmt: skip
             maxdisp = 0.0
             if has_walls:
                 wl = wall_candidates(gr, nm, width, skin)
@@ -767,7 +772,7 @@ def _steps(
                 stats[S_WAKES] += woke
                 stats[S_WAKE_REBUILDS] += 1
                 pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                          stats, False, False)  # fmt: skip
+                                          stats, False, False, work, iwork)  # fmt: skip
                 maxdisp = 0.0
                 if has_walls:
                     wl = wall_candidates(gr, nm, width, skin)
@@ -785,7 +790,7 @@ def _steps(
                 stats[S_WAKE_REBUILDS] += 1
                 _restore(saved, acc, faces, prof)
                 pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                          stats, False, False)  # fmt: skip
+                                          stats, False, False, work, iwork)  # fmt: skip
                 maxdisp = 0.0
                 if has_walls:
                     wl = wall_candidates(gr, nm, width, skin)

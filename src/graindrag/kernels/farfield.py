@@ -30,7 +30,9 @@ The rules (parameters in ``Numerics``; indices ``PAR_FZ_*`` of the engine's ``pa
 
 Moving a contact from ``H`` to ``L`` when a neighbour wakes changes ``T`` only by that contact's
 damping and friction (at most ``mu F_n``), and the friction of resting contacts chatters by up
-to ``2 mu F_n``; so ``wake_fraction`` must exceed ``2 mu`` (the default 0.25 with mu = 0.1).
+to ``2 mu F_n``; so ``wake_fraction`` must exceed ``2 mu`` (default 0.5; 0.25 wakes the edge of the
+frozen region so often that the rebuilds cost what freezing saves, measured in
+docs/performance.md).
 """
 
 from __future__ import annotations
@@ -135,13 +137,15 @@ def erode_candidates(fz, pairs, seg, layers):
 
 
 @nb.njit(cache=True)
-def partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny):
+def partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny, work, iwork):
     """Stable counting sort by (frozen, cell): moving grains first; returns (cell starts, nm).
 
-    ``start`` has ``2 nx ny + 1`` entries: moving cells, then frozen cells.
+    ``start`` has ``2 nx ny + 1`` entries: moving cells, then frozen cells. Only the rows
+    that change place are copied (the frozen part mostly stays put); ``work`` (n, N_G + N_FZ)
+    and ``iwork`` (3, n) are scratch space reused across rebuilds.
     """
     ncell = nx * ny
-    key = np.empty(n, dtype=np.int64)
+    key = iwork[0]
     start = np.zeros(2 * ncell + 1, dtype=np.int64)
     for i in range(n):
         cx, cy = cell_of(gr[i, G_X], gr[i, G_Y], x0, y0, csx, csy, nx, ny)
@@ -153,23 +157,31 @@ def partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny):
     for c in range(2 * ncell):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
-    perm = np.empty(n, dtype=np.int64)
+    perm = iwork[1]
     for i in range(n):
         c = key[i]
         perm[fill[c]] = i
         fill[c] += 1
-    scratch = np.empty((n, N_G))
-    zscratch = np.empty((n, N_FZ))
+    moved = iwork[2]
+    count = 0
     for k in range(n):
         src = perm[k]
+        if src == k:
+            continue
+        moved[count] = k
         for f in range(N_G):
-            scratch[k, f] = gr[src, f]
+            work[count, f] = gr[src, f]
         for f in range(N_FZ):
-            zscratch[k, f] = fz[src, f]
-    gr[:n] = scratch
-    fz[:n] = zscratch
-    tmp_id = ids[perm]
-    ids[:n] = tmp_id
+            work[count, N_G + f] = fz[src, f]
+        work[count, N_G + N_FZ] = ids[src]
+        count += 1
+    for m in range(count):
+        k = moved[m]
+        for f in range(N_G):
+            gr[k, f] = work[m, f]
+        for f in range(N_FZ):
+            fz[k, f] = work[m, N_G + f]
+        ids[k] = int(work[m, N_G + N_FZ])
     return start, start[ncell]
 
 
@@ -433,7 +445,7 @@ def wake_near(gr, fz, n, nm, ix, iy, radius):
 
 
 @nb.njit(cache=True)
-def rebuild_partitioned(gr, fz, ids, ref, n, r_max, skin, pairs, seg, nchunk):
+def rebuild_partitioned(gr, fz, ids, ref, n, r_max, skin, pairs, seg, nchunk, work, iwork):
     """Partition (moving first), re-sort by cell, build the pair list of the moving grains.
 
     Returns ``(pairs, nm, start, grid)`` with ``grid = (x0, y0, csx, csy)`` and the cell
@@ -441,7 +453,7 @@ def rebuild_partitioned(gr, fz, ids, ref, n, r_max, skin, pairs, seg, nchunk):
     """
     cell_min = 2.0 * r_max + skin
     x0, y0, csx, csy, nx, ny = cell_grid(gr, n, cell_min)
-    start, nm = partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny)
+    start, nm = partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny, work, iwork)
     need = build_pairs_partitioned(gr, nm, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg,
                                    nchunk)  # fmt: skip
     while need > pairs.shape[1] // max(nm, 1):
@@ -458,7 +470,7 @@ def rebuild_partitioned(gr, fz, ids, ref, n, r_max, skin, pairs, seg, nchunk):
 @nb.njit(cache=True)
 def rebuild_frozen(gr, fz, frc, ids, ref, n, pairs, seg, nchunk, cp, clamp, walls, width, g,
                    r_max, skin, ix, iy, radius, vmax, wake_fraction, freeze, interval, first,
-                   recheck):  # fmt: skip
+                   recheck, work, iwork):  # fmt: skip
     """One rebuild of the frozen-far-field mode: freeze check (if ``freeze``), partition,
     re-sort, pair list, boundary list, held forces (every frozen grain rechecked if
     ``recheck``, after a change from outside). Returns ``(pairs, nm, bnd, changed)``:
@@ -470,7 +482,8 @@ def rebuild_frozen(gr, fz, frc, ids, ref, n, pairs, seg, nchunk, cp, clamp, wall
         frozen_now -= erode_candidates(fz, pairs, seg, 2)
     while True:
         pairs, nm, start, grid, shape = rebuild_partitioned(gr, fz, ids, ref, n, r_max, skin,
-                                                            pairs, seg, nchunk)  # fmt: skip
+                                                            pairs, seg, nchunk, work, iwork)
+        # fmt: skip
         bnd = boundary_list(pairs, seg, n, nm)
         back = held_forces(gr, fz, bnd, n, nm, start, grid[0], grid[1], grid[2], grid[3],
                            shape[0], shape[1], cp, clamp, width, walls, wake_fraction, g, recheck)
