@@ -58,6 +58,34 @@ Angle = Annotated[float, _unit("radian")]
 Stiffness = Annotated[float, _unit("N/m^1.5")]
 Damping = Annotated[float, _unit("N*s/m^1.5")]
 LinearDamping = Annotated[float, _unit("N*s/m")]
+Force = Annotated[float, _unit("N")]
+SpringStiffness = Annotated[float, _unit("N/m")]
+Density = Annotated[float, _unit("kg/m^3")]
+Inertia = Annotated[float, _unit("kg*m^2")]
+AngularSpeed = Annotated[float, _unit("radian/s")]
+
+
+def _vector(value: Any) -> Any:
+    """A 2-vector from a scalar (along +x), a pair, or a string ``"0.3 N"`` / ``"0.3 N, 0 N"``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",")]
+        return (parts[0], "0") if len(parts) == 1 else tuple(parts)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return (value, 0.0)
+    return value
+
+
+def _lock_list(value: Any) -> Any:
+    """``"y,rotation"`` -> ``["y", "rotation"]``; ``"none"`` or ``""`` -> ``[]``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",") if p.strip()]
+        return [] if parts == ["none"] else parts
+    return value
+
+
+ForceVector = Annotated[tuple[Force, Force], BeforeValidator(_vector)]
+VelocityVector = Annotated[tuple[Speed, Speed], BeforeValidator(_vector)]
+Dof = Literal["x", "y", "rotation"]
 
 SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
 Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon"]
@@ -194,6 +222,35 @@ class Drag(Section):
     depth: Length = Field(0.0375, gt=0.0)
     travel: Length | None = Field(None, gt=0.0, description="default 270 d_small")
     start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
+    # motion modes (graindrag.motion); speed is the spring end's speed in spring mode and
+    # the expected speed (for dt and the default duration) in force and free modes
+    motion: Literal["velocity", "force", "spring", "free"] = Field(
+        "velocity", description="velocity, force, spring or free (see graindrag.motion)"
+    )
+    force: ForceVector = Field((0.0, 0.0), description="applied force in force mode (N)")
+    spring_k: SpringStiffness | None = Field(None, gt=0.0, description="spring mode (N/m)")
+    launch_velocity: VelocityVector = Field((0.0, 0.0), description="free mode, m/s")
+    spin: AngularSpeed = Field(
+        0.0, ge=-1e4, le=1e4, description="prescribed (velocity) or initial angular velocity"
+    )
+    gravity_on_intruder: bool = True
+    lock: Annotated[list[Dof] | None, BeforeValidator(_lock_list)] = Field(
+        None, description="locked dofs; default: y,rotation (force, spring), none (free)"
+    )
+    intruder_density: Density = Field(7850.0, gt=0.0, le=1e5, description="default steel")
+    intruder_thickness: Length | None = Field(
+        None, gt=0.0, description="mass = density*thickness*area; default 2/3 mean grain d"
+    )
+    intruder_mass: Mass | None = Field(None, gt=0.0, description="overrides density (kg)")
+    intruder_inertia: Inertia | None = Field(
+        None, gt=0.0, description="about the reference point; default from the outline"
+    )
+    duration: Time | None = Field(
+        None, gt=0.0, description="force/spring/free: run time; default travel / speed"
+    )
+    stop_speed: Speed = Field(
+        0.005, gt=0.0, description="free mode: at rest below this speed (stop_time)"
+    )
 
 
 class Measure(Section):

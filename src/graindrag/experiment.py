@@ -39,6 +39,7 @@ from .config import RunConfig, flatten_for_attrs
 from .intruder import Outline, make_outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
 from .measure import FlowField, IntruderRecorder, SnapshotRecorder
+from .motion import lowest_point, motion_from_config, run_steps
 from .physics import froude, hertz_contact_time
 from .simulation import Simulation, auto_dt, check_dt
 from .state import GrainState
@@ -81,6 +82,8 @@ SUMMARY_SERIES = (
     "contacts",
     "contacts_top",
     "contacts_bottom",
+    "torque",
+    "speed",
 )
 
 
@@ -165,7 +168,7 @@ class DragExperiment:
     def plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
         """Step counts and schedules of the drag phase, fixed when it starts."""
         cfg = self.cfg
-        steps = int(math.ceil(cfg.resolved_travel() / (cfg.drag.speed * self.dt)))
+        steps = run_steps(cfg, self.dt)
         every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
         samples = steps // every
         n_snap = cfg.measure.snapshots
@@ -192,7 +195,7 @@ class DragExperiment:
         transient_time = cfg.resolved_transient() / cfg.drag.speed
         return {
             "forces": IntruderRecorder(
-                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"]
+                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"], plan["iy"]
             ),
             "flow": FlowField(
                 cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time
@@ -213,7 +216,8 @@ class DragExperiment:
         """A Simulation continuing bit for bit from a checkpoint's saved state."""
         state = GrainState(saved["dyn"], saved["prop"], saved["ids"])
         sim = self._simulation(state, (0.0, 0.0))
-        sim.set_state(saved)
+        sim.motion = motion_from_config(self.cfg, self.outline)[0]
+        sim.set_state(saved)  # the saved mpar and ist hold the motion state
         return sim
 
     def run(
@@ -258,7 +262,8 @@ class DragExperiment:
                 settle_wall = min(checkpoint_wall, SETTLE_CHECKPOINT_WALL)
             sim, bed, surface = self.prepare(settle_wall)
             sim.take_intruder_sums()  # discard what the relaxation accumulated
-            sim.set_intruder_velocity(cfg.drag.speed, 0.0)
+            motion, velocity = motion_from_config(cfg, self.outline)
+            sim.set_motion(motion, velocity, cfg.drag.spin)
             plan = self.plan(sim, bed, surface)
             recorders = self.recorders(plan)
         every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
@@ -270,8 +275,10 @@ class DragExperiment:
             sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
         guard = _Checkpointer(ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall)
         sim.attach(guard, every, origin)
+        if cfg.drag.motion != "velocity":
+            sim.attach(_TravelLimit(cfg), every, origin)
         wall_drag = time.perf_counter()
-        with guard.signals():
+        with guard.signals(), contextlib.suppress(_TravelDone):
             sim.run(origin + steps - sim.step)
         wall_drag = time.perf_counter() - wall_drag
         sim.detach_all()
@@ -310,7 +317,21 @@ class DragExperiment:
             out[f"{name}_mean"] = float(mean)
             out[f"{name}_sem"] = float(sem)
         m_small = min(cfg.grains.masses)
-        surface, iy, steps = plan["surface"], plan["iy"], plan["steps"]
+        surface, iy = plan["surface"], plan["iy"]
+        steps = sim.step - plan["start_step"]  # fewer than planned if the travel ran out
+        vx, vy, omega = sim.intruder_velocity
+        x_end, y_end = sim.intruder_position
+        out.update(
+            motion=cfg.drag.motion,
+            x_intruder=x_end,
+            y_intruder=y_end,
+            angle=sim.intruder_angle,
+            omega=omega,
+            intruder_mass=float(sim.motion.mass),
+            intruder_inertia=float(sim.motion.inertia),
+        )
+        if cfg.drag.motion == "free":
+            out.update(free_measures(ds, self.outline, surface, cfg.drag.stop_speed))
         out.update(
             shape=cfg.intruder.shape,
             speed=cfg.drag.speed,
@@ -350,6 +371,55 @@ class DragExperiment:
             attrs[key] = int(value) if isinstance(value, bool) else value
         attrs.update({f"config.{k}": v for k, v in flatten_for_attrs(self.cfg).items()})
         return attrs
+
+
+class _TravelDone(Exception):
+    """The intruder of a force, spring or free run reached the end of its allowed travel."""
+
+
+class _TravelLimit:
+    """Observer ending a responding intruder's run before it leaves the travel window."""
+
+    def __init__(self, cfg: RunConfig) -> None:
+        half = 0.5 * cfg.intruder.diameter
+        self.x_min = half
+        self.x_max = cfg.resolved_start_x() + cfg.resolved_travel()
+
+    def __call__(self, sim: Simulation) -> None:
+        x = sim.intruder_position[0]
+        if not self.x_min < x < self.x_max:
+            raise _TravelDone
+
+
+def free_measures(ds: xr.Dataset, outline: Outline, surface: float, stop_speed: float) -> dict:
+    """Penetration, stopping time and impact speed of a free run, from its time series.
+
+    ``penetration``: the deepest the outline's lowest point went below ``surface`` (m);
+    ``impact_speed``: the intruder's speed at the first sample with a grain contact;
+    ``stop_time``: time from that sample to the first sample after which the speed (and
+    ``|omega| * bounding radius``) stays below ``stop_speed`` (NaN if it never comes to rest).
+    """
+    x = ds["x_intruder"].values
+    y = ds["y_intruder"].values
+    ang = ds["angle"].values
+    low = np.array([lowest_point(outline, a, b, c) for a, b, c in zip(x, y, ang, strict=True)])
+    speed = np.hypot(ds["vx_intruder"].values, ds["vy_intruder"].values)
+    moving = np.maximum(speed, np.abs(ds["omega"].values) * outline.bounding_radius)
+    t = ds["time"].values
+    touched = np.flatnonzero(ds["contacts"].values > 0)
+    out = {
+        "penetration": float(surface - low.min()) if low.size else math.nan,
+        "impact_speed": math.nan,
+        "stop_time": math.nan,
+    }
+    if touched.size:
+        k0 = int(touched[0])
+        out["impact_speed"] = float(speed[k0])
+        above = np.flatnonzero(moving >= stop_speed)
+        k1 = int(above[-1]) + 1 if above.size else 0
+        if k1 < t.size:
+            out["stop_time"] = float(t[max(k1, k0)] - t[k0])
+    return out
 
 
 class RunInterrupted(RuntimeError):
@@ -449,6 +519,16 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "drag_wall_s",
         "particle_steps_per_s",
         "output",
+        "motion",
+        "x_intruder",
+        "y_intruder",
+        "angle",
+        "omega",
+        "intruder_mass",
+        "intruder_inertia",
+        "penetration",
+        "impact_speed",
+        "stop_time",
     ]
     return {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
 

@@ -33,6 +33,10 @@ from .kernels.layout import (
     D_I,
     D_J,
     D_VALUE,
+    I_ANCHOR_X,
+    I_ANCHOR_Y,
+    I_ANGLE,
+    I_OMEGA,
     I_VX,
     I_VY,
     I_X,
@@ -49,6 +53,7 @@ from .kernels.layout import (
     X,
     Y,
 )
+from .motion import Motion
 from .physics import hertz_contact_time
 from .state import GrainState
 
@@ -117,6 +122,9 @@ class Simulation:
         intruder_velocity: tuple[float, float] = (0.0, 0.0),
         numerics: Numerics | None = None,
         profile_bins: int = 36,
+        motion: Motion | None = None,
+        intruder_angle: float = 0.0,
+        intruder_spin: float = 0.0,
     ) -> None:
         contact = contact or Contact()
         numerics = numerics or Numerics()
@@ -165,6 +173,11 @@ class Simulation:
         self.ist = np.zeros(N_IST)
         self.ist[I_X], self.ist[I_Y] = intruder_position
         self.ist[I_VX], self.ist[I_VY] = intruder_velocity
+        self.ist[I_ANGLE] = intruder_angle
+        self.ist[I_OMEGA] = intruder_spin
+        self.motion = motion if motion is not None else Motion()
+        self.mpar = self.motion.vector()
+        self.ist[I_ANCHOR_X], self.ist[I_ANCHOR_Y] = intruder_position
         self.cp = self._contact_table(contact)
         self.opt = np.zeros(engine.N_OPT, dtype=np.int64)
         self.opt[engine.OPT_CLAMP] = int(contact.clamp_attractive)
@@ -236,7 +249,8 @@ class Simulation:
             self.state.copy(), dt=self.dt, contact=self.contact, gravity=self.gravity,
             width=self.width, intruder=self.intruder, intruder_position=self.intruder_position,
             intruder_velocity=intruder_velocity if intruder_velocity is not None else velocity,
-            numerics=numerics, profile_bins=self.prof.shape[0],
+            numerics=numerics, profile_bins=self.prof.shape[0], motion=self.motion,
+            intruder_angle=float(self.ist[I_ANGLE]), intruder_spin=float(self.ist[I_OMEGA]),
         )  # fmt: skip
 
     def invalidate(self) -> None:
@@ -299,6 +313,7 @@ class Simulation:
             self.diag,
             nsteps,
             init,
+            self.mpar,
         )
         self.step += done
         self.time = self.step * self.dt  # not a running sum: independent of how runs split
@@ -328,7 +343,7 @@ class Simulation:
 
     # ----------------------------------------------------------------- exact checkpoints
     _STATE_ARRAYS = (
-        "frc", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
+        "frc", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist", "mpar",
     )  # fmt: skip
 
     def get_state(self) -> dict[str, object]:
@@ -352,7 +367,11 @@ class Simulation:
                 f"{self.threads}: bitwise continuation needs the same numerics.threads"
             )
         for name in self._STATE_ARRAYS:
+            if name == "mpar" and name not in saved:
+                continue  # checkpoint from before the motion modes: prescribed velocity
             setattr(self, name, np.array(saved[name], copy=True))
+        if self.ist.size < N_IST:  # idem: the appended rigid-body fields start at zero
+            self.ist = np.concatenate([self.ist, np.zeros(N_IST - self.ist.size)])
         self.state.dyn = np.array(saved["dyn"], copy=True)
         self.state.prop = np.array(saved["prop"], copy=True)
         self.state.ids = np.array(saved["ids"], copy=True)
@@ -368,6 +387,30 @@ class Simulation:
     def set_intruder_velocity(self, vx: float, vy: float) -> None:
         self.ist[I_VX] = vx
         self.ist[I_VY] = vy
+
+    def set_motion(
+        self, motion: Motion, velocity: tuple[float, float] | None = None, spin: float = 0.0
+    ) -> None:
+        """Switch the intruder's motion mode from now on (e.g. after the bed relaxation).
+
+        The spring's far end starts at the intruder's reference point (zero initial load);
+        ``velocity`` and ``spin`` are the initial (free dofs) or prescribed (locked) values.
+        """
+        self.motion = motion
+        self.mpar = motion.vector()
+        if velocity is not None:
+            self.set_intruder_velocity(*velocity)
+        self.ist[I_OMEGA] = spin
+        self.ist[I_ANCHOR_X], self.ist[I_ANCHOR_Y] = self.intruder_position
+
+    @property
+    def intruder_angle(self) -> float:
+        return float(self.ist[I_ANGLE])
+
+    @property
+    def intruder_velocity(self) -> tuple[float, float, float]:
+        """(vx, vy, omega) of the intruder, synchronised with the positions."""
+        return float(self.ist[I_VX]), float(self.ist[I_VY]), float(self.ist[I_OMEGA])
 
     def take_intruder_sums(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Copies of the intruder accumulators (totals, faces, angular bins); then zeroed."""

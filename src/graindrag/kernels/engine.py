@@ -3,7 +3,8 @@
 One step of :func:`advance` (the order is the contract the rest of graindrag relies on):
 
 1. half kick ``v += dt/2 (F/m - g e_y)``, ``w += dt/2 T/I`` with the forces of the last step;
-   drift ``x += dt v``; the intruder moves with its prescribed velocity;
+   drift ``x += dt v``; the intruder's half kick and drift (:mod:`.motion`; a prescribed
+   velocity by default);
 2. neighbour lists: the grain list is rebuilt (re-sort + half list) when the largest
    displacement since the last build exceeds skin/2; the intruder candidate list when the
    grains' and the intruder's displacements together exceed the intruder skin;
@@ -11,6 +12,7 @@ One step of :func:`advance` (the order is the contract the rest of graindrag rel
    pairs of the flat half list in parallel over fixed chunks, with halo buffers for partners
    beyond a chunk (no races, deterministic for a given chunk count), then walls, then the
    intruder contacts (serial, few grains), which also accumulate the intruder's measurements;
+   then the intruder's second half kick (:func:`.motion.intruder_second_half`);
 4. second half kick, which also checks for non-finite or runaway velocities. Inside one
    :func:`advance` call it is fused with the first half kick of the next step (one memory
    pass, the same arithmetic: :func:`_kicks_drift`).
@@ -67,7 +69,12 @@ from .layout import (
     G_W,
     G_X,
     G_Y,
+    I_ANGLE,
     I_DISP0,
+    I_FX,
+    I_FY,
+    I_OMEGA,
+    I_TQ,
     I_VX,
     I_VY,
     I_X,
@@ -88,6 +95,7 @@ from .layout import (
     S_STEPS,
     TQ,
 )
+from .motion import intruder_first_half, intruder_second_half
 from .neighbors import build_intruder_list, chunk_bounds, rebuild_grain_list
 
 # Indices into the float64 run-parameter vector ``par``.
@@ -368,6 +376,10 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
     the reference point (on the line: by the direction of the grain, e.g. a flat bottom face).
     Angular bins cover phi in [-pi, pi), phi = atan2 of the contact point about the reference
     point, 0 at the leading point for motion along +x, counter-clockwise.
+    The outline is rotated by ``ist[I_ANGLE]``: a grain's relative position is turned into
+    the body frame for :func:`closest_point` and the contact point and normal back; the
+    surface velocity includes ``omega x r``. The force and torque of this step are also put
+    in ``ist[I_FX]``, ``ist[I_FY]``, ``ist[I_TQ]`` (for :mod:`.motion`).
     Returns the largest overlap/radius and the grain index where it occurs.
     """
     clamp = opt[OPT_CLAMP] == 1
@@ -376,6 +388,14 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
     iy = ist[I_Y]
     ivx = ist[I_VX]
     ivy = ist[I_VY]
+    omega = ist[I_OMEGA]
+    rotated = ist[I_ANGLE] != 0.0
+    spins = omega != 0.0
+    ca = math.cos(ist[I_ANGLE])
+    sa = math.sin(ist[I_ANGLE])
+    sfx = 0.0
+    sfy = 0.0
+    stq = 0.0
     nbins = prof.shape[0]
     wmax = 0.0
     wi = -1
@@ -385,17 +405,27 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
         rad = gr[i, G_R]
         px = gr[i, G_X] - ix
         py = gr[i, G_Y] - iy
-        cx, cy, nx, ny, sd, k = closest_point(prims, px, py)
+        if rotated:
+            cx, cy, nx, ny, sd, k = closest_point(prims, ca * px + sa * py, ca * py - sa * px)
+            cx, cy = ca * cx - sa * cy, sa * cx + ca * cy
+            nx, ny = ca * nx - sa * ny, sa * nx + ca * ny
+        else:
+            cx, cy, nx, ny, sd, k = closest_point(prims, px, py)
         delta = rad - sd
         if delta <= 0.0:
             continue
         lever = max(sd, 0.0)
+        svx = ivx
+        svy = ivy
+        if spins:
+            svx = ivx - omega * cy
+            svy = ivy + omega * cx
         fx, fy, tq, _ = _body_contact(
             delta,
             nx,
             ny,
-            gr[i, G_VX] - ivx,
-            gr[i, G_VY] - ivy,
+            gr[i, G_VX] - svx,
+            gr[i, G_VY] - svy,
             gr[i, G_W],
             lever,
             cp,
@@ -414,8 +444,12 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
         by = -fy
         acc[A_FX] += bx
         acc[A_FY] += by
-        acc[A_TQ] += cx * by - cy * bx
+        btq = cx * by - cy * bx
+        acc[A_TQ] += btq
         acc[A_N] += 1.0
+        sfx += bx
+        sfy += by
+        stq += btq
         top = cy > scale or (cy >= -scale and ny > 0.0)
         if top:
             acc[A_FX_TOP] += bx
@@ -438,6 +472,9 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
         prof[b, P_FX] += bx
         prof[b, P_FY] += by
         prof[b, P_N] += 1.0
+    ist[I_FX] = sfx
+    ist[I_FY] = sfy
+    ist[I_TQ] = stq
     return wmax, wi
 
 
@@ -590,7 +627,7 @@ def copy_rows(dyn, prop, gr, n, nchunk, into_rows):
 @nb.njit(cache=True)
 def advance(
     dyn, prop, gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init,
+    stats, diag, nsteps, init, mpar,
 ):  # fmt: skip
     """Run up to ``nsteps`` steps (see the module docstring for the order).
 
@@ -598,14 +635,14 @@ def advance(
     before returning. ``init`` rebuilds the lists and computes the forces first (needed after
     any change of the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs``
     may be a new, larger array. On a blow-up the state is left at the failing step and ``diag``
-    describes it.
+    describes it. ``mpar`` holds the intruder's motion parameters (:mod:`.motion`).
     """
     n = gr.shape[0]
     nchunk = buf.shape[0]
     copy_rows(dyn, prop, gr, n, nchunk, True)
     status, done, pairs = _steps(
         gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-        stats, diag, nsteps, init,
+        stats, diag, nsteps, init, mpar,
     )  # fmt: skip
     copy_rows(dyn, prop, gr, n, nchunk, False)
     return status, done, pairs
@@ -614,7 +651,7 @@ def advance(
 @nb.njit(cache=True)
 def _steps(
     gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init,
+    stats, diag, nsteps, init, mpar,
 ):  # fmt: skip
     """The step loop of :func:`advance`, on the working copy ``gr``."""
     n = gr.shape[0]
@@ -666,8 +703,7 @@ def _steps(
                 return _fail(status, step, diag, ids), step, pairs
         else:
             _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, False, True)
-        ist[I_X] += dt * ist[I_VX]
-        ist[I_Y] += dt * ist[I_VY]
+        intruder_first_half(ist, mpar, dt, g)
         maxdisp = math.sqrt(disp.max())
         if 2.0 * maxdisp > skin:
             pairs = rebuild_grain_list(gr, ids, ref, n, r_max, skin, pairs, seg, nchunk)
@@ -686,6 +722,7 @@ def _steps(
             faces, prof, excess, diag,
         )  # fmt: skip
         stats[S_STEPS] += 1
+        intruder_second_half(ist, mpar, dt, g)
         if status != OK:
             _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, True, False)
             return _fail(status, step + 1, diag, ids), step + 1, pairs

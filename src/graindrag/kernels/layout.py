@@ -46,12 +46,20 @@ I_VY = 3
 I_XREF = 4  # position when the intruder candidate list was built
 I_YREF = 5
 I_DISP0 = 6  # grains' max displacement (since the grain list build) at that moment
-N_IST = 7
+# rigid-body motion (kernels/motion.py), appended
+I_ANGLE = 7  # rotation of the outline from its body frame, CCW (rad)
+I_OMEGA = 8  # angular velocity (rad/s)
+I_FX = 9  # contact force of the grains on the intruder at the current step (not summed)
+I_FY = 10
+I_TQ = 11  # contact torque about the reference point at the current step
+I_ANCHOR_X = 12  # far end of the pulling spring (spring mode)
+I_ANCHOR_Y = 13
+N_IST = 14
 
 # acc: intruder force accumulators, summed over the steps since the last reset
 A_FX = 0  # total force exerted by the grains on the intruder
 A_FY = 1
-A_TQ = 2  # torque about the reference point (the intruder does not rotate)
+A_TQ = 2  # torque about the reference point (CCW > 0)
 A_N = 3  # contact count
 A_FX_TOP = 4  # contact point above the horizontal line through the reference point
 A_FY_TOP = 5

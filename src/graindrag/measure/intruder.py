@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import xarray as xr
 
@@ -16,6 +18,7 @@ from ..kernels.layout import (
     A_N_BOT,
     A_N_TOP,
     A_STEPS,
+    A_TQ,
     P_FX,
     P_FY,
     P_N,
@@ -30,11 +33,15 @@ class IntruderRecorder:
     the number of steps, so a sample is the mean over its interval, not a snapshot.
     """
 
-    def __init__(self, face_names: tuple[str, ...], bins: int, t0: float, x0: float) -> None:
+    def __init__(
+        self, face_names: tuple[str, ...], bins: int, t0: float, x0: float, y0: float = 0.0
+    ) -> None:
         self.face_names = face_names
         self.bins = bins
         self.t0 = t0
         self.x0 = x0
+        self.y0 = y0
+        self.pose: list[tuple[float, ...]] = []  # x, y, angle, vx, vy, omega at the sample
         self.time: list[float] = []
         self.disp: list[float] = []
         self.totals: list[np.ndarray] = []
@@ -47,7 +54,11 @@ class IntruderRecorder:
         if steps <= 0:
             return
         self.time.append(sim.time - self.t0)
-        self.disp.append(sim.intruder_position[0] - self.x0)
+        x, y = sim.intruder_position
+        self.disp.append(x - self.x0)
+        if not hasattr(self, "pose"):  # recorder from a checkpoint older than the motion modes
+            self.y0, self.pose = 0.0, [(math.nan,) * 6] * (len(self.time) - 1)
+        self.pose.append((x, y, sim.intruder_angle, *sim.intruder_velocity))
         self.totals.append(acc / steps)
         self.faces.append(faces / steps)
         self.prof.append(prof / steps)
@@ -61,6 +72,14 @@ class IntruderRecorder:
         tot = np.array(self.totals).reshape(-1, A_STEPS + 1)
         faces = np.array(self.faces).reshape(-1, len(self.face_names), 3)
         prof = np.array(self.prof).reshape(-1, self.bins, 3)
+        pose = np.array(self.pose, dtype=float).reshape(-1, 6)
+        t = np.array(self.time)
+        # interval-mean speed: distance between successive samples over their time
+        px = np.concatenate([[self.x0], pose[:, 0]])
+        py = np.concatenate([[self.y0], pose[:, 1]])
+        pt = np.concatenate([[0.0], t])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            speed = np.hypot(np.diff(px), np.diff(py)) / np.diff(pt)
         edges = np.linspace(-np.pi, np.pi, self.bins + 1)
         phi = 0.5 * (edges[1:] + edges[:-1])
         force = {"units": "N"}
@@ -81,6 +100,14 @@ class IntruderRecorder:
                 "contacts": series(tot[:, A_N], count, "grain contacts"),
                 "contacts_top": series(tot[:, A_N_TOP], count, "contacts on the top half"),
                 "contacts_bottom": series(tot[:, A_N_BOT], count, "contacts, bottom half"),
+                "torque": series(tot[:, A_TQ], {"units": "N m"}, "torque about ref. point"),
+                "speed": series(speed, {"units": "m s-1"}, "interval-mean intruder speed"),
+                "x_intruder": series(pose[:, 0], {"units": "m"}, "intruder x"),
+                "y_intruder": series(pose[:, 1], {"units": "m"}, "intruder y"),
+                "angle": series(pose[:, 2], {"units": "rad"}, "intruder angle, CCW"),
+                "vx_intruder": series(pose[:, 3], {"units": "m s-1"}, "intruder vx"),
+                "vy_intruder": series(pose[:, 4], {"units": "m s-1"}, "intruder vy"),
+                "omega": series(pose[:, 5], {"units": "rad s-1"}, "intruder angular velocity"),
                 "face_drag": (("time", "face"), -faces[:, :, P_FX], force),
                 "face_lift": (("time", "face"), faces[:, :, P_FY], force),
                 "face_contacts": (("time", "face"), faces[:, :, P_N], count),

@@ -1,0 +1,185 @@
+"""How the intruder moves: the motion modes, its mass and inertia, and their kernel vector.
+
+The intruder is a rigid body with three degrees of freedom, x, y and the rotation about its
+reference point, which is taken as its centre of mass (exact for circles and ellipses; for a
+half circle it means a body weighted to put its centre of mass there). Each dof is locked
+(moves at a prescribed velocity, zero unless set) or free (velocity Verlet with the contact
+force plus the mode's applied force, see :mod:`graindrag.kernels.motion`).
+
+=========  ================================================  =================================
+mode       what moves it                                     dofs locked by default
+=========  ================================================  =================================
+velocity   prescribed velocity (and optional spin)           all (x, y, rotation)
+force      a constant applied force ``drag.force``           y, rotation
+spring     a spring ``drag.spring_k`` whose far end moves    y, rotation
+           at ``drag.speed`` along +x (zero rest length,
+           starting unstretched at the reference point)
+free       launched at ``drag.launch_velocity``; then only   none
+           gravity and the grains act
+=========  ================================================  =================================
+
+:data:`MODES` is the one registry: a new mode is a new entry there (a new force law, a
+branch in :func:`graindrag.kernels.motion.external_force`); the engine's step loop and the
+Simulation do not change.
+
+Mass convention (2D). The grain masses of the paper (34.9 mg, 50.8 mg for 3.0, 3.4 mm) are
+those of glass SPHERES (2470 kg/m^3) of those diameters, i.e. each disk's mass is
+``rho_glass * (2/3) d * (disk area)``: a slab of thickness ``2 d / 3`` holds a sphere's
+volume over its disk area. The intruder's mass uses the same convention:
+``m = drag.intruder_density * drag.intruder_thickness * outline.area`` with the thickness
+defaulting to ``2/3`` of the grains' mean diameter (2.13 mm) and the density to steel,
+7850 kg/m^3: a 1-inch steel disk then weighs 8.5 g, 210 small grains. The moment of inertia
+about the reference point is ``rho * thickness * integral r^2 dA`` over the outline (a dense
+polygon of the exact outline, rescaled to its exact area). ``drag.intruder_mass`` and
+``drag.intruder_inertia`` override both.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .kernels import motion as km
+
+if TYPE_CHECKING:
+    from .config import RunConfig
+    from .intruder import Outline
+
+DOFS = ("x", "y", "rotation")
+STEEL_DENSITY = 7850.0  # kg/m^3
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """One motion mode: its kernel code, default locks and a one-line description."""
+
+    code: int
+    default_locks: tuple[str, ...]
+    description: str
+
+
+MODES: dict[str, ModeSpec] = {
+    "velocity": ModeSpec(km.MODE_VELOCITY, DOFS, "prescribed velocity and spin"),
+    "force": ModeSpec(km.MODE_FORCE, ("y", "rotation"), "constant applied force"),
+    "spring": ModeSpec(km.MODE_SPRING, ("y", "rotation"), "spring whose far end moves at V"),
+    "free": ModeSpec(km.MODE_FREE, (), "launched, then gravity and grains only"),
+}
+
+
+def check_locks(locks: tuple[str, ...] | list[str]) -> frozenset[str]:
+    """Validated lock names (a subset of ``x``, ``y``, ``rotation``)."""
+    bad = [name for name in locks if name not in DOFS]
+    if bad:
+        raise ValueError(f"drag.lock: unknown dof {bad[0]!r}; allowed: {', '.join(DOFS)}")
+    return frozenset(locks)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """The motion parameters of one run (SI); :meth:`vector` is the kernel's ``mpar``."""
+
+    mode: str = "velocity"
+    mass: float = math.inf
+    inertia: float = math.inf
+    force: tuple[float, float] = (0.0, 0.0)
+    torque: float = 0.0
+    spring_k: float = 0.0
+    anchor_velocity: tuple[float, float] = (0.0, 0.0)
+    gravity: bool = True
+    locks: frozenset[str] = field(default_factory=lambda: frozenset(DOFS))
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"drag.motion must be one of {', '.join(MODES)}, got {self.mode!r}")
+        check_locks(tuple(self.locks))
+        free = set(DOFS) - set(self.locks)
+        if ({"x", "y"} & free) and not (0.0 < self.mass < math.inf):
+            raise ValueError(f"intruder mass must be finite and > 0 kg, got {self.mass}")
+        if "rotation" in free and not (0.0 < self.inertia < math.inf):
+            raise ValueError(f"intruder inertia must be finite and > 0 kg m^2, got {self.inertia}")
+        if not (math.isfinite(self.spring_k) and self.spring_k >= 0.0):
+            raise ValueError(f"drag.spring_k must be >= 0 N/m, got {self.spring_k}")
+
+    def vector(self) -> np.ndarray:
+        """The float64 parameter vector of :mod:`graindrag.kernels.motion`."""
+        p = np.zeros(km.N_MPAR)
+        p[km.MP_MODE] = MODES[self.mode].code
+        p[km.MP_INV_M] = 1.0 / self.mass
+        p[km.MP_INV_I] = 1.0 / self.inertia
+        p[km.MP_FX], p[km.MP_FY] = self.force
+        p[km.MP_TQ] = self.torque
+        p[km.MP_K] = self.spring_k
+        p[km.MP_ANCHOR_VX], p[km.MP_ANCHOR_VY] = self.anchor_velocity
+        p[km.MP_GRAVITY] = 1.0 if self.gravity else 0.0
+        p[km.MP_LOCK_X] = float("x" in self.locks)
+        p[km.MP_LOCK_Y] = float("y" in self.locks)
+        p[km.MP_LOCK_R] = float("rotation" in self.locks)
+        return p
+
+
+def second_moment_ratio(outline: Outline, points: int = 4000) -> float:
+    """``integral r^2 dA / area`` about the reference point (dense polygon of the outline)."""
+    p = outline.boundary_points(points)
+    x0, y0 = p[:-1, 0], p[:-1, 1]
+    x1, y1 = p[1:, 0], p[1:, 1]
+    cross = x0 * y1 - x1 * y0
+    area = 0.5 * np.sum(cross)
+    j = np.sum(cross * (x0 * x0 + x0 * x1 + x1 * x1 + y0 * y0 + y0 * y1 + y1 * y1)) / 12.0
+    return float(j / area)
+
+
+def default_thickness(cfg: RunConfig) -> float:
+    """Thickness of the mass convention: 2/3 of the grains' mean diameter (see module doc)."""
+    return 2.0 * cfg.grains.d_mean / 3.0
+
+
+def mass_and_inertia(cfg: RunConfig, outline: Outline) -> tuple[float, float]:
+    """Intruder mass (kg) and moment of inertia about its reference point (kg m^2)."""
+    d = cfg.drag
+    thickness = d.intruder_thickness if d.intruder_thickness is not None else default_thickness(cfg)
+    mass = d.intruder_density * thickness * outline.area
+    if d.intruder_mass is not None:
+        mass = d.intruder_mass
+    inertia = mass * second_moment_ratio(outline)
+    if d.intruder_inertia is not None:
+        inertia = d.intruder_inertia
+    return float(mass), float(inertia)
+
+
+def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[float, float]]:
+    """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity."""
+    d = cfg.drag
+    spec = MODES[d.motion]
+    if d.lock is not None and d.motion == "velocity":
+        raise ValueError("drag.lock applies to force, spring and free; velocity locks all dofs")
+    locks = check_locks(d.lock if d.lock is not None else spec.default_locks)
+    mass, inertia = mass_and_inertia(cfg, outline)
+    common = dict(mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder)
+    if d.motion == "velocity":
+        return Motion(**common), (d.speed, 0.0)
+    if d.motion == "force":
+        return Motion(**common, force=tuple(d.force), locks=locks), (0.0, 0.0)
+    if d.motion == "spring":
+        if d.spring_k is None:
+            raise ValueError("drag.spring_k is required for drag.motion = 'spring' (N/m, > 0)")
+        motion = Motion(**common, spring_k=d.spring_k, anchor_velocity=(d.speed, 0.0), locks=locks)
+        return motion, (0.0, 0.0)
+    launch = tuple(float(v) for v in d.launch_velocity)
+    return Motion(**common, locks=locks), (launch[0], launch[1])
+
+
+def lowest_point(outline: Outline, x: float, y: float, angle: float) -> float:
+    """The lowest y of the outline placed at (x, y) and turned by ``angle`` (dense polygon)."""
+    p = outline.boundary_points(2000)
+    return float(y + np.min(math.sin(angle) * p[:, 0] + math.cos(angle) * p[:, 1]))
+
+
+def run_steps(cfg: RunConfig, dt: float) -> int:
+    """Steps of the drag phase: travel / speed, or ``drag.duration`` for responding modes."""
+    d = cfg.drag
+    if d.motion == "velocity" or d.duration is None:
+        return int(math.ceil(cfg.resolved_travel() / (d.speed * dt)))
+    return int(math.ceil(d.duration / dt))
