@@ -45,6 +45,14 @@ ALIASES = {
     "width": "container.width",
     "threads": "numerics.threads",
     "dt": "numerics.dt",
+    # motion modes (graindrag.motion)
+    "motion": "drag.motion",
+    "force": "drag.force",
+    "spring_k": "drag.spring_k",
+    "launch_velocity": "drag.launch_velocity",
+    "gravity_on_intruder": "drag.gravity_on_intruder",
+    "lock": "drag.lock",
+    "spin": "drag.spin",
 }
 
 
@@ -237,6 +245,21 @@ def run(
     checkpoint_wall: Annotated[
         float, Opt(help="write a checkpoint every this many seconds of wall time (0: never)")
     ] = 600.0,
+    motion: Annotated[str | None, Opt(help="velocity (default), force, spring or free")] = None,
+    force: Annotated[
+        str | None, Opt(help='force mode: "0.3 N" (along +x) or "0.3 N, -0.1 N"')
+    ] = None,
+    spring_k: Annotated[str | None, Opt(help='spring mode stiffness, e.g. "50 N/m"')] = None,
+    launch_velocity: Annotated[
+        str | None, Opt(help='free mode initial velocity, e.g. "1 m/s, -0.5 m/s"')
+    ] = None,
+    gravity_on_intruder: Annotated[str | None, Opt(help="yes (default) or no")] = None,
+    lock: Annotated[
+        str | None, Opt(help='locked dofs "y,rotation" (force/spring default), "none" (free)')
+    ] = None,
+    spin: Annotated[
+        str | None, Opt(help='prescribed (velocity) or initial angular velocity, "10 rad/s"')
+    ] = None,
 ) -> None:
     """Run one drag experiment and write its result file."""
     try:
@@ -251,6 +274,13 @@ def run(
             "seed": seed,
             "threads": threads,
             "dt": dt,
+            "motion": motion,
+            "force": force,
+            "spring_k": spring_k,
+            "launch_velocity": launch_velocity,
+            "gravity_on_intruder": gravity_on_intruder,
+            "lock": lock,
+            "spin": spin,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))
@@ -364,6 +394,55 @@ def export(
     except (ResultFileError, InputError, ValueError) as exc:
         _fail(exc)
     err.print("written: " + ", ".join(str(p) for p in paths))
+
+
+@app.command()
+def impact(
+    height: Annotated[str, Opt(help='drop height of the lowest point, e.g. "5 cm"')] = "0",
+    speed: Annotated[str, Opt(help='downward speed at that height, e.g. "1 m/s"')] = "0",
+    shape: Annotated[str | None, Opt(help="intruder shape (default circle)")] = None,
+    grains: Annotated[int | None, Opt(help="number of grains in the bed")] = None,
+    width: Annotated[str | None, Opt(help='container width, e.g. "20 cm"')] = None,
+    seed: Annotated[int | None, Opt(help="bed seed")] = None,
+    threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
+    lock: Annotated[str | None, Opt(help='locked dofs, e.g. "x,rotation" (default none)')] = None,
+    out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
+    config: Annotated[Path | None, Opt(help="TOML file with the run names")] = None,
+    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
+    cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
+    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Drop a free intruder onto a settled bed; stops when it is at rest (graindrag.impact)."""
+    from .bed import BedError
+    from .impact import ImpactExperiment
+    from .simulation import SimulationBlowup
+    from .units import to_si
+
+    try:
+        flat: dict[str, Any] = load_toml(config) if config else {}
+        given = {
+            "shape": shape, "grains": grains, "width": width, "seed": seed,
+            "threads": threads, "lock": lock,
+        }  # fmt: skip
+        flat.update({k: v for k, v in given.items() if v is not None})
+        flat.update(parse_sets(set_))
+        flat["motion"] = "free"
+        cfg = build_config(flat, str(config) if config else "the command line")
+        h = to_si(height, "m")
+        v = to_si(speed, "m/s")
+    except (InputError, ValueError) as exc:
+        _fail(exc)
+    show = not quiet and sys.stderr.isatty()
+    try:
+        with _make_progress(show) as progress:
+            exp = ImpactExperiment(
+                cfg, height=h, speed=v, cache=cache_dir, progress=_progress_callback(progress)
+            )
+            result = exp.run(out)
+    except (BedError, SimulationBlowup, ValueError) as exc:
+        _fail(exc)
+    _print_summary(result.summary, json_)
 
 
 def _register_study_commands() -> None:

@@ -9,7 +9,8 @@ force plus the mode's applied force, see :mod:`graindrag.kernels.motion`).
 =========  ================================================  =================================
 mode       what moves it                                     dofs locked by default
 =========  ================================================  =================================
-velocity   prescribed velocity (and optional spin)           all (x, y, rotation)
+velocity   prescribed velocity (and optional spin; with      all (x, y, rotation)
+           ``lock = "x,y"`` the rotation is free)
 force      a constant applied force ``drag.force``           y, rotation
 spring     a spring ``drag.spring_k`` whose far end moves    y, rotation
            at ``drag.speed`` along +x (zero rest length,
@@ -153,13 +154,16 @@ def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[
     """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity."""
     d = cfg.drag
     spec = MODES[d.motion]
-    if d.lock is not None and d.motion == "velocity":
-        raise ValueError("drag.lock applies to force, spring and free; velocity locks all dofs")
     locks = check_locks(d.lock if d.lock is not None else spec.default_locks)
+    if d.motion == "velocity" and not {"x", "y"} <= locks:
+        raise ValueError(
+            "drag.lock in velocity mode must keep x and y locked (prescribed); only the "
+            f"rotation may be free ('x,y'), got {','.join(sorted(locks)) or 'none'}"
+        )
     mass, inertia = mass_and_inertia(cfg, outline)
     common = dict(mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder)
     if d.motion == "velocity":
-        return Motion(**common), (d.speed, 0.0)
+        return Motion(**common, locks=locks), (d.speed, 0.0)
     if d.motion == "force":
         return Motion(**common, force=tuple(d.force), locks=locks), (0.0, 0.0)
     if d.motion == "spring":

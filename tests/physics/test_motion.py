@@ -239,7 +239,7 @@ def test_mass_and_inertia_of_a_steel_disk() -> None:
     ("drag", "match"),
     [
         ({"motion": "spring"}, "spring_k is required"),
-        ({"motion": "velocity", "lock": "y"}, "velocity locks all"),
+        ({"motion": "velocity", "lock": "y"}, "must keep x and y locked"),
     ],
 )
 def test_bad_motion_input(drag: dict, match: str) -> None:
