@@ -327,9 +327,10 @@ class RunConfig(Section):
             )
         if start + travel + half >= width:
             auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
+            default = " (270 x the smaller grains.diameters)" if self.drag.travel is None else ""
             raise ValueError(
-                f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
-                f"right wall: travel must be < {width - start - half:g} m for "
+                f"drag.travel={travel:g} m{default} from drag.start_x={start:g} m{auto} runs "
+                f"into the right wall: travel must be < {width - start - half:g} m for "
                 f"container.width={width:g} m and intruder.diameter={2 * half:g} m"
             )
         if self.resolved_transient() >= travel:
