@@ -67,7 +67,7 @@ def compute() -> dict:
         **SPRING,
         "time": t.tolist(),
         "spring_force": (SPRING["k"] * (x0 + SPRING["speed"] * t - x)).tolist(),
-        "speed": ds_["speed"].values.tolist(),
+        "speed_series": ds_["speed"].values.tolist(),
         "speed_mean": r.summary["speed_mean"],
     }
     print("spring", r.summary["speed_mean"], f"{time.time() - t0:.0f}s", flush=True)
@@ -186,11 +186,9 @@ def plot(res: dict) -> None:
     a1.set_ylabel("spring force (N)")
     a1.set_title(f"k = {sp['k']:g} N/m, V = {sp['speed'] * 100:g} cm/s")
     if drops.size:
-        bins = np.logspace(np.log10(drops.min()), np.log10(drops.max()), 12)
-        a2.hist(drops, bins=bins)
-        a2.set_xscale("log")
-        a2.set_yscale("log")
-    a2.set_xlabel("force drop (N)")
+        a2.hist(1000 * drops, bins=np.linspace(0.0, 1000 * drops.max() * 1.05, 9))
+    a2.set_title(f"{drops.size} drops > 2 mN in {t[-1]:.2g} s")
+    a2.set_xlabel("force drop (mN)")
     a2.set_ylabel("count")
     fig.tight_layout()
     fig.savefig(HERE / "spring_stick_slip.png", dpi=130)

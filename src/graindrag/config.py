@@ -246,7 +246,7 @@ class Drag(Section):
         None, gt=0.0, description="about the reference point; default from the outline"
     )
     duration: Time | None = Field(
-        None, gt=0.0, description="force/spring/free: run time; default travel / speed"
+        None, gt=0.0, description="spring: default travel/speed; force, free: twice that"
     )
     stop_speed: Speed = Field(
         0.005, gt=0.0, description="free mode: at rest below this speed (stop_time)"

@@ -60,13 +60,14 @@ class ModeSpec:
     code: int
     default_locks: tuple[str, ...]
     description: str
+    duration_factor: float = 1.0  # default run time = factor * travel / speed
 
 
 MODES: dict[str, ModeSpec] = {
     "velocity": ModeSpec(km.MODE_VELOCITY, DOFS, "prescribed velocity and spin"),
-    "force": ModeSpec(km.MODE_FORCE, ("y", "rotation"), "constant applied force"),
+    "force": ModeSpec(km.MODE_FORCE, ("y", "rotation"), "constant applied force", 2.0),
     "spring": ModeSpec(km.MODE_SPRING, ("y", "rotation"), "spring whose far end moves at V"),
-    "free": ModeSpec(km.MODE_FREE, (), "launched, then gravity and grains only"),
+    "free": ModeSpec(km.MODE_FREE, (), "launched, then gravity and grains only", 2.0),
 }
 
 
@@ -182,8 +183,16 @@ def lowest_point(outline: Outline, x: float, y: float, angle: float) -> float:
 
 
 def run_steps(cfg: RunConfig, dt: float) -> int:
-    """Steps of the drag phase: travel / speed, or ``drag.duration`` for responding modes."""
+    """Steps of the drag phase: travel / speed (velocity), else ``drag.duration``.
+
+    The default duration of a responding mode is its ``duration_factor`` x travel / speed
+    (twice for force and free, whose speed is only a guess: such runs end anyway when the
+    intruder reaches the end of the travel window, see the experiment).
+    """
     d = cfg.drag
-    if d.motion == "velocity" or d.duration is None:
+    if d.motion == "velocity":
         return int(math.ceil(cfg.resolved_travel() / (d.speed * dt)))
+    if d.duration is None:
+        factor = MODES[d.motion].duration_factor
+        return int(math.ceil(factor * cfg.resolved_travel() / (d.speed * dt)))
     return int(math.ceil(d.duration / dt))
