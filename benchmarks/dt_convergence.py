@@ -19,8 +19,9 @@ skips what is there (a killed study loses at most the run in progress).
     python benchmarks/dt_convergence.py --scale quick [--seeds 3] [--json] [--out DIR]
 
 ``--scale quick``: a 15 cm box of 4,691 grains (the paper's 31,276 per metre, so the bed
-keeps its ~30 cm height), 6 cm of travel (ending 4 cm from the wall) of which the last 3 cm are averaged, samples every
-0.5 mm. ``--scale full``: the paper's 100 cm box, 31,276 grains, 81 cm of travel.
+keeps its ~30 cm height), 6 cm of travel (ending 4 cm from the wall) of which the last 3 cm
+are averaged, samples every 0.5 mm. ``--scale full``: the paper's 100 cm box, 31,276
+grains, 81 cm of travel.
 """
 
 from __future__ import annotations
@@ -152,6 +153,77 @@ def compare(done: dict[str, dict], seeds: list[int], fractions: list[int]) -> di
     return {"table": table, "passing": passing, "chosen_fraction": chosen}
 
 
+def trend(done: dict[str, dict], seeds: list[int], fractions: list[int]) -> dict[str, Any]:
+    """The systematic effect of the step, pooled over the fractions of each case.
+
+    Velocity Verlet's error grows as dt^2, so each case's seed-averaged measurement is fitted
+    (weighted least squares, weights 1/SE^2) as ``q(f) = q_inf + c (100 / f)^2``; the fitted
+    shift from f = 100 at fraction f is ``c ((100/f)^2 - 1)`` with its standard error. One
+    pair of runs cannot resolve a few percent (their block errors are 3-15% here); the fit
+    over seven fractions can. Per fraction: the largest fitted shift over cases and
+    measures, in percent of the case's scale (drag for forces, contacts for contacts), with
+    its error; and how many raw differences exceed 2 combined standard errors (about 5% of
+    them would by chance if the errors are right).
+    """
+    per_fraction: dict[int, dict[str, Any]] = {
+        f: {"max_shift_pct": 0.0, "max_shift_err_pct": 0.0, "worst": None} for f in fractions
+    }
+    cases = []
+    for shape in SHAPES:
+        for speed in SPEEDS:
+            for depth in DEPTHS:
+                rows_f = {}
+                for f in fractions:
+                    rows = [done.get(_key(shape, speed, depth, s, f)) for s in seeds]
+                    if all(r is not None and "blowup" not in r for r in rows):
+                        rows_f[f] = rows
+                if len(rows_f) < 3 or REFERENCE not in rows_f:
+                    continue
+                drag_ref, _ = seed_average(rows_f[REFERENCE], "drag")
+                case = {"shape": shape, "speed": speed, "depth": depth, "fits": {}}
+                for name in MEASURES:
+                    fs = np.array(sorted(rows_f), dtype=float)
+                    avg = [seed_average(rows_f[int(f)], name) for f in fs]
+                    q = np.array([a for a, _ in avg])
+                    se = np.array([max(b, 1e-12) for _, b in avg])
+                    x = (100.0 / fs) ** 2
+                    design = np.column_stack([np.ones_like(x), x]) / se[:, None]
+                    coef, *_ = np.linalg.lstsq(design, q / se, rcond=None)
+                    cov = np.linalg.inv(design.T @ design)
+                    ref, _ = seed_average(rows_f[REFERENCE], name)
+                    scale = abs(ref) if name == "contacts" else abs(drag_ref)
+                    case["fits"][name] = {"q_inf": coef[0], "c": coef[1],
+                                          "c_err": math.sqrt(cov[1, 1])}  # fmt: skip
+                    for f in fractions:
+                        lever = (100.0 / f) ** 2 - 1.0
+                        shift = 100 * coef[1] * lever / scale
+                        err = 100 * math.sqrt(cov[1, 1]) * lever / scale
+                        pf = per_fraction[f]
+                        if abs(shift) > abs(pf["max_shift_pct"]):
+                            pf.update(max_shift_pct=shift, max_shift_err_pct=err,
+                                      worst=f"{shape} V={speed:g} D={depth:g} {name}")
+                cases.append(case)
+    for f in fractions:
+        entries = [
+            e for e in compare(done, seeds, [f])["table"] if not e.get("blowup")
+        ]
+        out = sum(abs(e[f"{n}_diff_se"]) > 2 for e in entries for n in MEASURES)
+        per_fraction[f]["raw_beyond_2se"] = int(out)
+        per_fraction[f]["raw_compared"] = len(entries) * len(MEASURES)
+    chosen = None
+    for f in sorted(fractions):
+        ok = all(
+            abs(per_fraction[g]["max_shift_pct"]) <= 3.0
+            or abs(per_fraction[g]["max_shift_pct"]) <= 2 * per_fraction[g]["max_shift_err_pct"]
+            for g in fractions
+            if g >= f
+        )
+        if ok:
+            chosen = f
+            break
+    return {"per_fraction": per_fraction, "cases": cases, "chosen_fraction_trend": chosen}
+
+
 def _key(shape: str, speed: float, depth: float, seed: int, fraction: float) -> str:
     return f"drag/{shape}/{speed:g}/{depth:g}/{seed}/{fraction:g}"
 
@@ -215,12 +287,15 @@ def main(argv: list[str] | None = None) -> int:
                 append(log, row)
                 done[key] = row
     result = compare(done, seeds, fractions)
+    result["trend"] = trend(done, seeds, fractions)
     settle_rows = [r for r in done.values() if r["key"].startswith("settle/")]
     result["settling"] = settle_rows
     result.update(scale=args.scale, seeds=seeds, wall_s=time.perf_counter() - t0)
     (out / "result.json").write_text(json.dumps(result, indent=1))
     if args.json:
-        print(json.dumps({k: result[k] for k in ("chosen_fraction", "passing", "scale")}))
+        keys = ("chosen_fraction", "passing", "scale")
+        print(json.dumps({k: result[k] for k in keys}
+                         | {"chosen_fraction_trend": result["trend"]["chosen_fraction_trend"]}))
     else:
         for e in result["table"]:
             if e.get("blowup"):
@@ -232,7 +307,12 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(f"{e['shape']:12s} V={e['speed']:<6g} D={e['depth']:<6g} f={e['fraction']:<4d}"
                   f" {'ok ' if e['agrees'] else 'BAD'} {cells}")
-        print(f"chosen dt_fraction: {result['chosen_fraction']}")
+        print(f"chosen dt_fraction (pairwise rule): {result['chosen_fraction']}")
+        for f, pf in sorted(result["trend"]["per_fraction"].items()):
+            print(f"f={f:<4d} largest fitted shift {pf['max_shift_pct']:+.1f} +- "
+                  f"{pf['max_shift_err_pct']:.1f}% ({pf['worst']}); raw beyond 2 SE: "
+                  f"{pf.get('raw_beyond_2se')}/{pf.get('raw_compared')}")
+        print(f"chosen dt_fraction (trend rule): {result['trend']['chosen_fraction_trend']}")
     return 0
 
 

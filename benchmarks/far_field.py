@@ -107,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--travel", type=float, default=0.81)
     ap.add_argument("--slow-travel", type=float, default=None, help="travel at 10.3 cm/s (m)")
     ap.add_argument("--no-deep", action="store_true", help="skip the 46,900-grain bed")
+    ap.add_argument("--shapes", default=",".join(SHAPES), help="comma-separated subset")
     ap.add_argument("--set", action="append", default=[], help="numerics.NAME=VALUE")
     ap.add_argument("--out", default="far-field-validation")
     ap.add_argument("--report-only", action="store_true")
@@ -129,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report_only:
         for seed in seeds:
             for shape, speed, depth, grains in cases(not args.no_deep):
+                if shape not in args.shapes.split(","):
+                    continue
                 travel = args.travel
                 if speed < 0.2 and args.slow_travel is not None:
                     travel = args.slow_travel

@@ -114,6 +114,7 @@ def _filled_recorders() -> list:
         forces.totals.append(rng.standard_normal(A_STEPS + 1))
         forces.faces.append(rng.standard_normal((2, 3)))
         forces.prof.append(rng.standard_normal((6, 3)))
+        forces.pose.append(tuple(rng.standard_normal(6)))
     flow = FlowField((0.03, 0.02), 0.005, 0.2)
     flow.count[:] = rng.integers(0, 5, flow.count.shape)
     flow.svx[:] = rng.standard_normal(flow.count.shape)

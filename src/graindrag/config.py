@@ -7,7 +7,15 @@ is named here and its default documented:
 
 * ``Numerics.dt``: the paper's "time step of 0.001" has no stated unit. ``"auto"`` (default)
   takes ``t_c / dt_fraction`` with the Hertz collision time ``t_c`` of two small grains at the
-  run's largest expected relative speed.
+  run's largest expected relative speed (``dt_speed``, default max(2 V, 1 m/s)).
+  ``dt_fraction = 25`` (default) is measured, not assumed (``benchmarks/dt_convergence.py``,
+  ``docs/timestep.md``): over 2 shapes x 3 speeds (10.3-309 cm/s) x 2 depths x 3 seeds, the
+  systematic shift of drag, lift, top/bottom lift and contacts from ``dt_fraction = 100``,
+  fitted as ``c (100/f)^2`` over f = 10 ... 100, stays within 3% of each case's scale at
+  f >= 25 (largest: +2.7 +- 1.2% in the contacts of the half circle at 309 cm/s) and exceeds
+  it at f = 20 (+4.3 +- 2.0%). That is twice the step of the former default t_c/50. The
+  paper's "0.001", read in units of sqrt(d/g), is 1.75e-5 s, about t_c/20 at 1 m/s: a step
+  this study finds a few percent too coarse for the contacts at the highest speeds.
 * ``Bed.settle_ke``: the paper's "1e-4 J per disk" would be a speed of ~2 m/s, so it cannot be
   literal; the default criterion is the mean kinetic energy per disk divided by
   ``m g d`` (mean grain) below ``1e-4``, an rms speed of ~2.5 mm/s, 2.5% of the slowest drag
@@ -58,6 +66,34 @@ Angle = Annotated[float, _unit("radian")]
 Stiffness = Annotated[float, _unit("N/m^1.5")]
 Damping = Annotated[float, _unit("N*s/m^1.5")]
 LinearDamping = Annotated[float, _unit("N*s/m")]
+Force = Annotated[float, _unit("N")]
+SpringStiffness = Annotated[float, _unit("N/m")]
+Density = Annotated[float, _unit("kg/m^3")]
+Inertia = Annotated[float, _unit("kg*m^2")]
+AngularSpeed = Annotated[float, _unit("radian/s")]
+
+
+def _vector(value: Any) -> Any:
+    """A 2-vector from a scalar (along +x), a pair, or a string ``"0.3 N"`` / ``"0.3 N, 0 N"``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",")]
+        return (parts[0], "0") if len(parts) == 1 else tuple(parts)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return (value, 0.0)
+    return value
+
+
+def _lock_list(value: Any) -> Any:
+    """``"y,rotation"`` -> ``["y", "rotation"]``; ``"none"`` or ``""`` -> ``[]``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",") if p.strip()]
+        return [] if parts == ["none"] else parts
+    return value
+
+
+ForceVector = Annotated[tuple[Force, Force], BeforeValidator(_vector)]
+VelocityVector = Annotated[tuple[Speed, Speed], BeforeValidator(_vector)]
+Dof = Literal["x", "y", "rotation"]
 
 SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
 Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon"]
@@ -200,6 +236,35 @@ class Drag(Section):
     depth: Length = Field(0.0375, gt=0.0)
     travel: Length | None = Field(None, gt=0.0, description="default 270 d_small")
     start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
+    # motion modes (graindrag.motion); speed is the spring end's speed in spring mode and
+    # the expected speed (for dt and the default duration) in force and free modes
+    motion: Literal["velocity", "force", "spring", "free"] = Field(
+        "velocity", description="velocity, force, spring or free (see graindrag.motion)"
+    )
+    force: ForceVector = Field((0.0, 0.0), description="applied force in force mode (N)")
+    spring_k: SpringStiffness | None = Field(None, gt=0.0, description="spring mode (N/m)")
+    launch_velocity: VelocityVector = Field((0.0, 0.0), description="free mode, m/s")
+    spin: AngularSpeed = Field(
+        0.0, ge=-1e4, le=1e4, description="prescribed (velocity) or initial angular velocity"
+    )
+    gravity_on_intruder: bool = True
+    lock: Annotated[list[Dof] | None, BeforeValidator(_lock_list)] = Field(
+        None, description="locked dofs; default: y,rotation (force, spring), none (free)"
+    )
+    intruder_density: Density = Field(7850.0, gt=0.0, le=1e5, description="default steel")
+    intruder_thickness: Length | None = Field(
+        None, gt=0.0, description="mass = density*thickness*area; default 2/3 mean grain d"
+    )
+    intruder_mass: Mass | None = Field(None, gt=0.0, description="overrides density (kg)")
+    intruder_inertia: Inertia | None = Field(
+        None, gt=0.0, description="about the reference point; default from the outline"
+    )
+    duration: Time | None = Field(
+        None, gt=0.0, description="spring: default travel/speed; force, free: twice that"
+    )
+    stop_speed: Speed = Field(
+        0.005, gt=0.0, description="free mode: at rest below this speed (stop_time)"
+    )
 
 
 class Measure(Section):
@@ -222,7 +287,9 @@ class Numerics(Section):
     """Time step, neighbour lists, threads and blow-up thresholds."""
 
     dt: Literal["auto"] | Time = "auto"
-    dt_fraction: float = Field(50.0, ge=10.0, le=1e6, description="dt = t_c / dt_fraction")
+    dt_fraction: float = Field(
+        25.0, ge=10.0, le=1e6, description="dt = t_c / dt_fraction (measured: docs/timestep.md)"
+    )
     dt_speed: Speed | None = Field(
         None, gt=0.0, description="relative speed for t_c; default max(2 V, 1 m/s)"
     )
@@ -296,9 +363,10 @@ class RunConfig(Section):
             )
         if start + travel + half >= width:
             auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
+            default = " (270 x the smaller grains.diameters)" if self.drag.travel is None else ""
             raise ValueError(
-                f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
-                f"right wall: travel must be < {width - start - half:g} m for "
+                f"drag.travel={travel:g} m{default} from drag.start_x={start:g} m{auto} runs "
+                f"into the right wall: travel must be < {width - start - half:g} m for "
                 f"container.width={width:g} m and intruder.diameter={2 * half:g} m"
             )
         if self.resolved_transient() >= travel:

@@ -54,6 +54,14 @@ ALIASES: dict[str, str] = {
     "threads": "numerics.threads",
     "dt": "numerics.dt",
     "far_field": "numerics.far_field",
+    # motion modes (graindrag.motion)
+    "motion": "drag.motion",
+    "force": "drag.force",
+    "spring_k": "drag.spring_k",
+    "launch_velocity": "drag.launch_velocity",
+    "gravity_on_intruder": "drag.gravity_on_intruder",
+    "lock": "drag.lock",
+    "spin": "drag.spin",
 }
 #: Where ``graindrag run`` writes when no ``--out`` is given.
 DEFAULT_OUTPUT_DIR = Path("graindrag-out")

@@ -218,3 +218,19 @@ def test_split_runs_and_checkpoints_are_bitwise() -> None:
     assert np.array_equal(one.fz, resumed.fz)
     assert np.array_equal(one.stats, resumed.stats)
     assert resumed.fz.shape[1] == N_FZ
+
+
+def test_step_guard_uses_the_step_rule_speed() -> None:
+    """A drag at 3 m/s takes t_c at 6 m/s for its step and for the guard (issue 10: they
+    disagreed): a step valid at 1 m/s but above t_c(6 m/s)/10 is refused."""
+    from graindrag.experiment import dt_speed
+    from graindrag.physics import hertz_contact_time
+
+    cfg = RunConfig.model_validate({"drag": {"speed": 3.0}})
+    assert dt_speed(cfg) == 6.0
+    t_c6 = hertz_contact_time(0.5 * M, 1.04e5, 6.0)
+    state = _two_grains()
+    Simulation(state, dt=t_c6 / 10.5, dt_speed=6.0)  # accepted
+    with pytest.raises(ValueError, match="t_c/10"):
+        Simulation(state, dt=t_c6 / 9.5, dt_speed=6.0)
+    Simulation(state, dt=t_c6 / 9.5)  # at the bare 1 m/s default it passes
