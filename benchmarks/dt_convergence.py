@@ -224,6 +224,44 @@ def trend(done: dict[str, dict], seeds: list[int], fractions: list[int]) -> dict
     return {"per_fraction": per_fraction, "cases": cases, "chosen_fraction_trend": chosen}
 
 
+def figure(result: dict[str, Any], path: str) -> None:
+    """Per measurement: every case's seed-averaged difference from dt_fraction = 100 (percent
+    of its scale, with its combined error) against (100/f)^2, the fitted dt^2 trends and the
+    3% band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(MEASURES), figsize=(3.2 * len(MEASURES), 3.2), sharex=True)
+    table = [e for e in result["table"] if not e.get("blowup")]
+    fits = {(c["shape"], c["speed"], c["depth"]): c["fits"] for c in result["trend"]["cases"]}
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    lever = np.linspace(0, 100, 50)
+    for ax, name in zip(axes, MEASURES, strict=True):
+        for k, case in enumerate(sorted({(e["shape"], e["speed"], e["depth"]) for e in table})):
+            rows = sorted((e for e in table if (e["shape"], e["speed"], e["depth"]) == case),
+                          key=lambda e: e["fraction"])  # fmt: skip
+            x = np.array([(100 / e["fraction"]) ** 2 for e in rows])
+            y = np.array([e[f"{name}_diff_pct"] for e in rows])
+            ref = next(e for e in rows if e["fraction"] == REFERENCE)
+            scale = abs(ref[name]) if name == "contacts" else abs(ref["drag"])
+            c = colors[k % len(colors)]
+            ax.plot(x, y, "o", ms=3, color=c, alpha=0.6)
+            fit = fits.get(case, {}).get(name)
+            if fit is not None and scale > 0:
+                ax.plot(lever, 100 * fit["c"] * (lever - 1) / scale, "-", color=c, lw=0.8)
+        ax.axhspan(-3, 3, color="0.9", zorder=0)
+        ax.axvline((100 / 25) ** 2, color="k", lw=0.6, ls=":")
+        ax.set_title(name)
+        ax.set_xlabel("(100 / dt_fraction)^2")
+        ax.set_ylim(-40, 40)
+    axes[0].set_ylabel("difference from t_c/100 (% of scale)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def _key(shape: str, speed: float, depth: float, seed: int, fraction: float) -> str:
     return f"drag/{shape}/{speed:g}/{depth:g}/{seed}/{fraction:g}"
 
@@ -237,6 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--settle-fractions", default="15,20,25,35,50")
     ap.add_argument("--out", default="dt-convergence", help="folder for runs.jsonl (resume)")
     ap.add_argument("--report-only", action="store_true", help="tabulate what is done")
+    ap.add_argument("--figure", default=None, help="write the convergence figure (PNG) here")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     scale = SCALES[args.scale]
@@ -292,6 +331,8 @@ def main(argv: list[str] | None = None) -> int:
     result["settling"] = settle_rows
     result.update(scale=args.scale, seeds=seeds, wall_s=time.perf_counter() - t0)
     (out / "result.json").write_text(json.dumps(result, indent=1))
+    if args.figure:
+        figure(result, args.figure)
     if args.json:
         keys = ("chosen_fraction", "passing", "scale")
         print(json.dumps({k: result[k] for k in keys}

@@ -101,6 +101,46 @@ def compare(done: dict[str, dict], seeds: list[int], deep: bool) -> list[dict[st
     return table
 
 
+def picture(run_file: str, path: str) -> None:
+    """The last snapshot of a frozen-far-field run, frozen grains (velocity and spin exactly
+    zero) grey, moving grains coloured by log10 speed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import xarray as xr
+    from matplotlib.collections import EllipseCollection
+
+    ds = xr.open_dataset(run_file)
+    k = ds.sizes["snapshot"] - 1
+    x, y = ds["grain_x"].values[k], ds["grain_y"].values[k]
+    vx, vy, w = (ds[v].values[k] for v in ("grain_vx", "grain_vy", "grain_spin"))
+    d = 2 * ds["grain_radius"].values
+    frozen = (vx == 0) & (vy == 0) & (w == 0)
+    speed = np.log10(np.maximum(np.hypot(vx, vy), 1e-5))
+    fig, ax = plt.subplots(figsize=(12, 4.2))
+    for mask, kw in ((frozen, {"facecolors": "0.75"}), (~frozen, {})):
+        coll = EllipseCollection(d[mask], d[mask], 0.0, units="x", offsets=np.column_stack(
+            [x[mask], y[mask]]), offset_transform=ax.transData, **kw)  # fmt: skip
+        if not kw:
+            coll.set_array(speed[mask])
+            coll.set_cmap("viridis")
+            coll.set_clim(-3, 0)
+            fig.colorbar(coll, ax=ax, label="log10 speed (m/s), moving grains", shrink=0.8)
+        ax.add_collection(coll)
+    ix = float(ds["snapshot_intruder_x"].values[k])
+    iy = float(ds["snapshot_intruder_y"].values[k])
+    ax.plot(ix + ds["intruder_outline_x"].values, iy + ds["intruder_outline_y"].values, "r-")
+    ax.set_xlim(0, float(x.max()) + 0.005)
+    ax.set_ylim(0, float(y.max()) + 0.005)
+    ax.set_aspect("equal")
+    ax.set_title(f"frozen far field: {frozen.mean():.0%} of the grains frozen (grey) at "
+                 f"t = {float(ds['snapshot_time'].values[k]):.3f} s")  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
@@ -111,8 +151,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], help="numerics.NAME=VALUE")
     ap.add_argument("--out", default="far-field-validation")
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--picture", nargs=2, metavar=("RUN.nc", "OUT.png"),
+                    help="only draw a frozen run's last snapshot, frozen/moving")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.picture:
+        picture(*args.picture)
+        return 0
     extra = {}
     for item in args.set:
         name, value = item.split("=", 1)

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             "bed": {"grains": args.grains, "seed": 0},
             "container": {"width": args.width},
             "drag": {"speed": 1.03, "depth": 0.0375, "travel": min(0.81, 0.6 * args.width)},
-            "numerics": {"threads": cores},
+            "numerics": {"threads": cores, "dt_fraction": 50.0},  # the recorded case
         }
     )
     t0 = time.perf_counter()

@@ -91,7 +91,7 @@ def prepare(grains: int, width: float, threads: int = 2) -> Simulation:
             "bed": {"grains": grains, "seed": 0},
             "container": {"width": width},
             "drag": {"speed": SPEED, "depth": DEPTH, "travel": min(0.81, 0.6 * width)},
-            "numerics": {"threads": threads},
+            "numerics": {"threads": threads, "dt_fraction": 50.0},  # the recorded case
         }
     )
     last = [0.0]
