@@ -312,7 +312,7 @@ class Numerics(Section):
         5e-3, gt=0.0, le=10.0, description="a grain freezes below this speed (and spin speed r w)"
     )
     wake_fraction: float = Field(
-        0.5,
+        0.25,
         gt=0.0,
         le=10.0,
         description="wake when the net contact force departs by this fraction of the load scale",

@@ -30,9 +30,9 @@ The rules (parameters in ``Numerics``; indices ``PAR_FZ_*`` of the engine's ``pa
 
 Moving a contact from ``H`` to ``L`` when a neighbour wakes changes ``T`` only by that contact's
 damping and friction (at most ``mu F_n``), and the friction of resting contacts chatters by up
-to ``2 mu F_n``; so ``wake_fraction`` must exceed ``2 mu`` (default 0.5; 0.25 wakes the edge of the
-frozen region so often that the rebuilds cost what freezing saves, measured in
-docs/performance.md).
+to ``2 mu F_n``; so ``wake_fraction`` must exceed ``2 mu``. The default 0.25 lets a frozen
+pile collapse as the live one does (0.5 leaves part of the heap frozen); in a drag it wakes the edge of the
+frozen region so often that the rebuilds cost what freezing saves (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -381,7 +381,11 @@ def held_forces(gr, fz, bnd, n, nm, start, x0, y0, csx, csy, nx, ny, cp, clamp, 
             hy = fyf + fyw
             fz[j, FZ_HX] = hx
             fz[j, FZ_HY] = hy
-            if math.hypot(hx - fz[j, FZ_RX], hy - fz[j, FZ_RY]) > wake_fraction * fz[j, FZ_S]:
+            # H is elastic only (no friction chatter): the scale is the grain's weight, so a
+            # removed support (a wall moved away) wakes it even where it carried a small part
+            # of the load (floor 1e-12 N: without gravity any change wakes)
+            weight = max(g / gr[j, G_INV_M], 1e-12)
+            if math.hypot(hx - fz[j, FZ_RX], hy - fz[j, FZ_RY]) > wake_fraction * weight:
                 fz[j, FZ_FLAG] = MOVING
                 unfrozen += 1
     if unfrozen > 0:
