@@ -113,7 +113,18 @@ def test_snapshot_window_and_speed(synthetic_result: xr.Dataset) -> None:
     np.testing.assert_allclose(collection.get_array(), speed, rtol=RTOL)
     assert fig.axes[0].get_xlim() == pytest.approx((100 * (ix - 0.02), 100 * (ix + 0.02)))
     with pytest.raises(ValueError, match="color_by"):
-        plot_snapshot(ds, color_by="spin")
+        plot_snapshot(ds, color_by="pressure")
+
+
+def test_snapshot_spin_is_signed_and_symmetric(synthetic_result: xr.Dataset) -> None:
+    ds = synthetic_result
+    fig = plot_snapshot(ds, 0, color_by="spin")
+    (collection,) = disks(fig)
+    spin = ds["grain_spin"].values[0]
+    np.testing.assert_allclose(collection.get_array(), spin, rtol=RTOL)  # signed, all 30 grains
+    vmin, vmax = collection.get_clim()
+    assert vmax == pytest.approx(np.percentile(np.abs(spin), 99), rel=1e-12)
+    assert vmin == -vmax  # counter-clockwise and clockwise spins share one scale
 
 
 def test_snapshot_wide_bed_window(synthetic_result: xr.Dataset) -> None:

@@ -237,6 +237,9 @@ def run(
     checkpoint_wall: Annotated[
         float, Opt(help="write a checkpoint every this many seconds of wall time (0: never)")
     ] = 600.0,
+    snapshot_every: Annotated[
+        str | None, Opt(help='store a configuration every this much travel, e.g. "5 mm"')
+    ] = None,
 ) -> None:
     """Run one drag experiment and write its result file."""
     try:
@@ -251,6 +254,7 @@ def run(
             "seed": seed,
             "threads": threads,
             "dt": dt,
+            "measure.snapshot_every": snapshot_every,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))
@@ -364,6 +368,25 @@ def export(
     except (ResultFileError, InputError, ValueError) as exc:
         _fail(exc)
     err.print("written: " + ", ".join(str(p) for p in paths))
+
+
+@app.command()
+def movie(
+    result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],
+    out: Annotated[Path, Opt("--out", "-o", help="the movie: .mp4 (H.264) or .gif")],
+    color: Annotated[str, Opt(help="colour grains by force, speed or spin")] = "force",
+    fps: Annotated[float, Opt(help="frames (stored snapshots) per second")] = 10.0,
+    frame: Annotated[str, Opt(help="camera: lab (fixed) or intruder (follows it)")] = "lab",
+) -> None:
+    """A movie of the snapshots stored in a result file (see ``--snapshot-every``)."""
+    from .io import ResultFileError
+    from .movie import MovieError, write_movie
+
+    try:
+        path = write_movie(result, out, color_by=color, fps=fps, frame=frame)  # type: ignore[arg-type]
+    except (ResultFileError, MovieError) as exc:
+        _fail(exc)
+    err.print(f"written: {path}")
 
 
 def _register_study_commands() -> None:

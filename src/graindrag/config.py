@@ -59,6 +59,9 @@ Stiffness = Annotated[float, _unit("N/m^1.5")]
 Damping = Annotated[float, _unit("N*s/m^1.5")]
 LinearDamping = Annotated[float, _unit("N*s/m")]
 
+#: Most configurations one result file stores (``measure.snapshots``, ``snapshot_every``).
+MAX_SNAPSHOTS = 1000
+
 SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
 Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon"]
 
@@ -208,7 +211,17 @@ class Measure(Section):
     profile_bins: int = Field(36, ge=2, le=3600)
     field_window: tuple[Length, Length] = (0.30, 0.30)
     field_cell: Length = Field(0.005, gt=0.0)
-    snapshots: int = Field(4, ge=0, le=1000, description="configurations stored in the result")
+    snapshots: int = Field(
+        4, ge=0, le=MAX_SNAPSHOTS, description="configurations stored in the result"
+    )
+    snapshot_every: Length | None = Field(
+        None,
+        gt=0.0,
+        description=(
+            "travel between stored configurations (at the nearest sample), e.g. for a movie; "
+            "default: measure.snapshots evenly spaced"
+        ),
+    )
     block_count: int = Field(10, ge=2, le=1000, description="blocks for the standard error")
 
 
@@ -275,6 +288,21 @@ class RunConfig(Section):
                 f"right wall: travel must be < {width - start - half:g} m for "
                 f"container.width={width:g} m and intruder.diameter={2 * half:g} m"
             )
+        every = self.measure.snapshot_every
+        if every is not None:
+            sample_travel = self.resolved_sample_interval() * self.drag.speed
+            if not sample_travel * (1 - 1e-9) <= every <= travel * (1 + 1e-9):
+                raise ValueError(
+                    f"measure.snapshot_every={every:g} m must be in [{sample_travel:g}, "
+                    f"{travel:g}] m: snapshots are taken at samples (one per {sample_travel:g} "
+                    f"m of travel) and within the travel {travel:g} m"
+                )
+            if travel / every > MAX_SNAPSHOTS * (1 + 1e-9):
+                raise ValueError(
+                    f"measure.snapshot_every={every:g} m stores {int(travel / every)} "
+                    f"configurations over the travel {travel:g} m; at most {MAX_SNAPSHOTS}: "
+                    f"it must be >= {travel / MAX_SNAPSHOTS:g} m"
+                )
         if self.resolved_transient() >= travel:
             raise ValueError(
                 f"measure.transient={self.resolved_transient():g} m must be < the travel "

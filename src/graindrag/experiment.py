@@ -168,7 +168,6 @@ class DragExperiment:
         steps = int(math.ceil(cfg.resolved_travel() / (cfg.drag.speed * self.dt)))
         every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
         samples = steps // every
-        n_snap = cfg.measure.snapshots
         start = sim.step
         x_start, iy = sim.intruder_position
         return {
@@ -180,10 +179,22 @@ class DragExperiment:
             "iy": iy,
             "surface": surface,
             "bed_from_cache": bed.from_cache,
-            "snap_steps": sorted(
-                {start + every * max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)}
-            ),
+            "snap_steps": [start + every * k for k in self._snapshot_samples(samples, every)],
         }
+
+    def _snapshot_samples(self, samples: int, every: int) -> list[int]:
+        """Indices (1..samples) of the samples that store a configuration: one at each
+        ``measure.snapshot_every`` of travel (the nearest sample), else ``measure.snapshots``
+        evenly spaced ending at the last sample."""
+        cfg = self.cfg
+        spacing = cfg.measure.snapshot_every
+        if spacing is None:
+            n_snap = cfg.measure.snapshots
+            return sorted({max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)})
+        sample_travel = every * self.dt * cfg.drag.speed
+        count = int(math.floor(cfg.resolved_travel() / spacing * (1 + 1e-9)))
+        wanted = (round(j * spacing / sample_travel) for j in range(1, count + 1))
+        return sorted({min(samples, max(1, k)) for k in wanted})
 
     def recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
         """The run's observers (forces and profiles, flow fields, snapshots) for ``plan``."""

@@ -37,6 +37,8 @@ PNG_DPI = 150
 #: Most velocity arrows drawn along each axis of a flow-field figure.
 ARROWS_PER_AXIS = 24
 INTRUDER_COLOR = "0.25"
+#: What a snapshot's grains can be coloured by.
+COLOR_BY = ("force", "speed", "spin")
 TRANSIENT_COLOR = "0.85"
 PROFILE_SERIES = (
     ("profile_drag", r"$\langle R(\phi)\rangle$ (N)", "C0"),
@@ -149,11 +151,15 @@ def draw_snapshot(
     window: tuple[float, float] | None,
     color_by: str,
 ) -> EllipseCollection:
-    """Grains as true-size disks coloured by force or speed, the intruder filled on top."""
+    """Grains as true-size disks coloured by force, speed or spin, the intruder filled on top.
+
+    Force and speed use 0 to their 99th percentile (viridis); spin is signed
+    (counter-clockwise > 0) on a symmetric diverging scale, +-its 99th percentile of |spin|.
+    """
     if "snapshot" not in ds.dims or ds.sizes["snapshot"] == 0:
         raise ValueError("the result holds no snapshots")
-    if color_by not in ("force", "speed"):
-        raise ValueError(f"color_by must be 'force' or 'speed', got {color_by!r}")
+    if color_by not in COLOR_BY:
+        raise ValueError(f"color_by must be one of {', '.join(COLOR_BY)}, got {color_by!r}")
     snap = ds.isel(snapshot=index)
     x, y = snap["grain_x"].values, snap["grain_y"].values
     r = ds["grain_radius"].values
@@ -161,12 +167,17 @@ def draw_snapshot(
     mask, (x0, x1, y0, y1) = _window_mask(x, y, r, ix, iy, window)
     if color_by == "force":
         values, label = snap["grain_force"].values, "contact force (N)"
-    else:
+    elif color_by == "speed":
         values = np.hypot(snap["grain_vx"].values, snap["grain_vy"].values)
         label = "grain speed (m/s)"
+    else:
+        values, label = snap["grain_spin"].values, "spin (rad/s, ccw > 0)"
     shown = values[mask]
     # a few hard contacts dominate the force range: clip the scale at the 99th percentile
-    vmax = float(np.nanpercentile(shown, 99)) if shown.size else 1.0
+    scale = np.abs(shown) if color_by == "spin" else shown
+    vmax = float(np.nanpercentile(scale, 99)) if shown.size else 1.0
+    vmax = vmax if vmax > 0 else 1.0
+    vmin, cmap = (-vmax, "coolwarm") if color_by == "spin" else (0.0, "viridis")
     disks = EllipseCollection(
         2 * CM * r[mask],
         2 * CM * r[mask],
@@ -174,8 +185,8 @@ def draw_snapshot(
         units="xy",
         offsets=CM * np.column_stack([x[mask], y[mask]]),
         offset_transform=ax.transData,
-        cmap="viridis",
-        norm=Normalize(0.0, vmax if vmax > 0 else 1.0),
+        cmap=cmap,
+        norm=Normalize(vmin, vmax),
         linewidths=0,
     )
     disks.set_array(shown)
@@ -187,7 +198,8 @@ def draw_snapshot(
     ax.set_xlabel("x (cm)")
     ax.set_ylabel("y (cm)")
     ax.set_title(f"t = {float(snap['snapshot_time']):.3g} s", fontsize="medium")
-    fig.colorbar(disks, ax=ax, label=label, extend="max", shrink=0.8)
+    extend = "both" if color_by == "spin" else "max"
+    fig.colorbar(disks, ax=ax, label=label, extend=extend, shrink=0.8)
     return disks
 
 
