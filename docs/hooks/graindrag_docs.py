@@ -1,0 +1,335 @@
+"""MkDocs hooks of the graindrag site: pages generated from the code so that they cannot drift.
+
+* ``on_config``: nav entries of pages other issues add later (time step, RFT, dynamics) are
+  kept only when their file exists, so the strict build neither fails without them nor
+  misses them once they land.
+* ``on_page_markdown``: markers in the Markdown sources are replaced by tables built from the
+  code: ``<!-- graindrag:config -->`` (every option of :class:`graindrag.RunConfig`, its
+  default, unit, range and description), ``<!-- graindrag:cli -->`` (every command and flag
+  of ``graindrag``, from the Typer app) and ``<!-- graindrag:result -->`` (every variable and
+  attribute of a result file, read back from a tiny real run: 400 grains, 2 cm of travel).
+  A variable or attribute the run writes that :data:`VARIABLES` / :data:`ATTRIBUTES` do not
+  describe, or a description of something the run no longer writes, fails the build.
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import re
+import tempfile
+import typing
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+OPTIONAL_PAGES = ("timestep.md", "rft.md", "dynamics.md")
+#: A Sphinx cross-reference role in a docstring (``:class:`RunConfig```), shown as code.
+ROLE = re.compile(r":(?:class|func|meth|mod|attr|data|exc|obj):`~?([^`]+)`")
+#: The same role once mkdocstrings has rendered the docstring to HTML.
+HTML_ROLE = re.compile(r":(?:class|func|meth|mod|attr|data|exc|obj):(<code>)")
+
+#: Meaning of every variable of a result file (units and dimensions come from the file).
+VARIABLES: dict[str, str] = {
+    "time": "end of each sample interval, from the start of the drag",
+    "displacement": "intruder travel x - x_start at the end of each sample",
+    "drag": "drag R = -F_x: the grains' force on the intruder opposite to its velocity, "
+    "mean over the sample interval (every step counts)",
+    "lift": "lift L = F_y: vertical component of the grains' force on the intruder (up > 0)",
+    "drag_top": "drag from contacts on the top half (contact point above the reference line)",
+    "drag_bottom": "drag from contacts on the bottom half",
+    "lift_top": "lift from contacts on the top half",
+    "lift_bottom": "lift from contacts on the bottom half",
+    "contacts": "number of grain-intruder contacts, mean over the sample interval",
+    "contacts_top": "contacts on the top half",
+    "contacts_bottom": "contacts on the bottom half",
+    "face": "names of the outline's faces (circle: surface; half circles: curved, flat; "
+    "polygon: edge0, edge1, ...)",
+    "face_drag": "drag per face of the outline",
+    "face_lift": "lift per face of the outline",
+    "face_contacts": "contacts per face of the outline",
+    "phi": "bin centres of the angle on the intruder about its reference point, 0 at the "
+    "leading point (+x), counter-clockwise; bin edges in the attribute edges",
+    "profile_drag": "drag from the contacts whose contact point falls in each phi bin",
+    "profile_lift": "lift from the contacts in each phi bin",
+    "profile_contacts": "contacts in each phi bin",
+    "in_average": "1 if the sample enters the time averages (displacement >= "
+    "measure.transient), else 0",
+    "field_x": "cell centres, x - x_intruder",
+    "field_y": "cell centres, y - y_intruder",
+    "field_number_density": "grain centres per unit area in each cell, mean over the samples "
+    "after the transient (attribute field_samples)",
+    "field_area_fraction": "area of the grains whose centres lie in the cell over the cell "
+    "area, mean over the samples after the transient",
+    "field_vx": "mean x velocity of the grains in the cell, lab frame (subtract the drag speed "
+    "for the co-moving frame); NaN where no grain came",
+    "field_vy": "mean y velocity of the grains in the cell, lab frame",
+    "snapshot_time": "time of each stored configuration, from the start of the drag",
+    "snapshot_intruder_x": "intruder reference point x at each snapshot",
+    "snapshot_intruder_y": "intruder reference point y at each snapshot",
+    "grain_x": "grain centre x (grains in their original order)",
+    "grain_y": "grain centre y",
+    "grain_vx": "grain velocity x",
+    "grain_vy": "grain velocity y",
+    "grain_spin": "grain angular velocity about z (counter-clockwise > 0)",
+    "grain_force": "magnitude of the net contact force on the grain (grains, walls, "
+    "intruder; gravity excluded)",
+    "grain_radius": "grain radius",
+    "intruder_outline_x": "closed outline of the intruder about its reference point, x",
+    "intruder_outline_y": "closed outline of the intruder about its reference point, y",
+}
+
+_SERIES = "drag, lift, drag_top, drag_bottom, lift_top, lift_bottom, contacts, " + (
+    "contacts_top, contacts_bottom"
+)
+#: Meaning and unit of every global attribute (``config.*`` is described once).
+ATTRIBUTES: dict[str, tuple[str, str]] = {
+    "title": ("", "graindrag drag run"),
+    "Conventions": ("", "CF-1.10"),
+    "source": ("", "the model and its reference"),
+    "graindrag_version": ("", "version of graindrag that wrote the file"),
+    "format_version": ("", "layout version of the file (graindrag.io.FORMAT_VERSION)"),
+    "complete": ("", "1 once the file is fully written (crash-safe writes)"),
+    "output": ("", "path the file was written to"),
+    "field_samples": ("1", "samples averaged into the field_* variables"),
+    "<series>_mean": (
+        "N or 1",
+        f"time average over the samples with in_average = 1, for each of {_SERIES}",
+    ),
+    "<series>_sem": ("N or 1", "standard error of that average from measure.block_count blocks"),
+    "shape": ("", "intruder shape"),
+    "speed": ("m s-1", "drag speed V"),
+    "depth": ("m", "requested depth D of the reference point below the settled surface"),
+    "depth_measured": ("m", "surface_height - intruder_y after placing and relaxing"),
+    "surface_height": ("m", "free-surface height after the intruder was placed"),
+    "intruder_y": ("m", "height of the intruder's reference point"),
+    "froude": ("1", "Froude number V^2 / (g d_I)"),
+    "seed": ("1", "bed seed"),
+    "grains": ("1", "grains in the drag phase (after carving)"),
+    "steps": ("1", "steps of the drag phase"),
+    "dt": ("s", "time step of the drag phase"),
+    "t_c": ("s", "Hertz contact time of two small grains at max(2 V, 1 m/s)"),
+    "samples": ("1", "samples stored (length of time)"),
+    "samples_averaged": ("1", "samples with in_average = 1"),
+    "threads": ("1", "threads the engine used"),
+    "bed_from_cache": ("1", "1 if the settled bed came from the bed cache"),
+    "wall_s": ("s", "wall time of the whole run"),
+    "cpu_s": ("s", "CPU time of the whole run"),
+    "drag_wall_s": ("s", "wall time of the drag phase"),
+    "particle_steps_per_s": ("s-1", "grains x steps / drag_wall_s"),
+    "config.<section>.<name>": (
+        "SI",
+        "every option of the run's configuration (see the model page); 'default' where the "
+        "value was left to its documented default",
+    ),
+}
+
+TINY_RUN = {
+    "grains": 400,
+    "width": "8 cm",
+    "travel": "2 cm",
+    "depth": "1.5 cm",
+    "speed": "1 m/s",
+    "threads": 1,
+}
+
+
+def on_config(config: Any, **kwargs: Any) -> Any:
+    """Drop the nav entries of optional pages whose file is not (yet) in docs/."""
+    docs = Path(config["docs_dir"])
+
+    def keep(entry: Any) -> bool:
+        target = next(iter(entry.values())) if isinstance(entry, dict) else entry
+        return not (isinstance(target, str) and target in OPTIONAL_PAGES) or (
+            (docs / target).is_file()
+        )
+
+    def prune(items: list[Any]) -> list[Any]:
+        out = []
+        for entry in items:
+            if isinstance(entry, dict):
+                (title, target), *_ = entry.items()
+                if isinstance(target, list):
+                    entry = {title: prune(target)}
+            if keep(entry):
+                out.append(entry)
+        return out
+
+    if config.get("nav"):
+        config["nav"] = prune(config["nav"])
+    return config
+
+
+def on_page_markdown(markdown: str, page: Any, **kwargs: Any) -> str:
+    """Replace the graindrag markers by the tables generated from the code."""
+    for marker, build in (
+        ("<!-- graindrag:config -->", config_tables),
+        ("<!-- graindrag:cli -->", cli_tables),
+        ("<!-- graindrag:result -->", result_tables),
+    ):
+        if marker in markdown:
+            markdown = markdown.replace(marker, build())
+    return markdown
+
+
+def on_page_content(html_text: str, page: Any, **kwargs: Any) -> str:
+    """Docstrings use Sphinx roles (``:class:`x```); the API pages show them as plain code."""
+    return HTML_ROLE.sub(r"\1", html_text)
+
+
+def _cell(text: Any) -> str:
+    """Plain text for a Markdown table cell (no HTML, emphasis or column breaks)."""
+    text = html.escape(str(text), quote=False).replace("\n", " ")
+    return text.replace("|", "\\|").replace("*", "\\*").replace("`", "'")
+
+
+def _code(text: Any) -> str:
+    """Text as a code span in a Markdown table cell."""
+    return "`" + str(text).replace("|", "\\|").replace("`", "'") + "`"
+
+
+# ------------------------------------------------------------------ configuration
+def _unit_of(field: Any) -> str:
+    """The SI unit a config field converts its input to ('' for plain numbers and words)."""
+
+    def from_metadata(items: Any) -> str:
+        for meta in items:
+            for c in getattr(getattr(meta, "func", None), "__closure__", None) or ():
+                if isinstance(c.cell_contents, str):
+                    return c.cell_contents
+        return ""
+
+    def walk(annotation: Any) -> str:
+        unit = from_metadata(getattr(annotation, "__metadata__", ()))
+        for arg in typing.get_args(annotation):
+            unit = unit or walk(arg)
+        return unit
+
+    return from_metadata(field.metadata) or walk(field.annotation)
+
+
+def _bounds(field: Any) -> str:
+    parts = []
+    for meta in field.metadata:
+        for name, symbol in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+            value = getattr(meta, name, None)
+            if value is not None:
+                parts.append(f"{symbol} {value:g}")
+    literal = [a for a in typing.get_args(field.annotation) if isinstance(a, str)]
+    if typing.get_origin(field.annotation) is typing.Literal:
+        literal = list(typing.get_args(field.annotation))
+    if literal:
+        parts.append(" or ".join(repr(v) for v in literal))
+    return ", ".join(parts)
+
+
+def _default(value: Any) -> str:
+    if value is None:
+        return "None (see description)"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return repr(value)
+
+
+def config_tables() -> str:
+    """One table per RunConfig section: option, default (SI), unit, allowed, description."""
+    from graindrag.config import RunConfig
+
+    out = []
+    for section, sfield in RunConfig.model_fields.items():
+        model = sfield.annotation
+        doc = ROLE.sub(r"`\1`", (model.__doc__ or "").strip().splitlines()[0])
+        out += [f"### `{section}`", "", doc, ""]
+        out += ["| option | default | unit | allowed | description |", "|---|---|---|---|---|"]
+        for name, field in model.model_fields.items():
+            out.append(
+                f"| `{section}.{name}` | {_code(_default(field.default))} | "
+                f"{_cell(_unit_of(field))} | {_cell(_bounds(field))} | "
+                f"{_cell(field.description or '')} |"
+            )
+        out.append("")
+    return "\n".join(out)
+
+
+# ------------------------------------------------------------------ command line
+def cli_tables() -> str:
+    """Every ``graindrag`` command with its flags, defaults and help, from the Typer app."""
+    import click
+    import typer
+
+    from graindrag.cli import app
+
+    group = typer.main.get_command(app)
+    ctx = click.Context(group)
+    out = []
+    for name in group.list_commands(ctx):
+        cmd = group.get_command(ctx, name)
+        out += [f"### `graindrag {name}`", "", _cell(cmd.help or "").split("  ")[0], ""]
+        out += ["| argument / flag | default | help |", "|---|---|---|"]
+        for p in cmd.params:
+            if isinstance(p, click.Argument):
+                flag = p.name.upper()
+            else:
+                flag = ", ".join(p.opts + p.secondary_opts)
+            default = "" if p.default in (None, False) or p.required else p.default
+            if isinstance(default, (list, tuple)) and not default:
+                default = ""
+            out.append(f"| `{flag}` | {_cell(default)} | {_cell(getattr(p, 'help', '') or '')} |")
+        out.append("")
+    return "\n".join(out)
+
+
+# ------------------------------------------------------------------ result file
+@cache
+def _tiny_result() -> Any:
+    """A tiny real run written to a file and read back (beds come from the bed cache)."""
+    import graindrag
+    from graindrag.io import read_result
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "tiny.nc"
+        graindrag.run(out=path, cache=os.environ.get("GRAINDRAG_CACHE"), **TINY_RUN)
+        return read_result(path)
+
+
+def _attr_key(key: str) -> str:
+    from graindrag.experiment import SUMMARY_SERIES
+
+    if key.startswith("config."):
+        return "config.<section>.<name>"
+    for series in SUMMARY_SERIES:
+        for kind in ("mean", "sem"):
+            if key == f"{series}_{kind}":
+                return f"<series>_{kind}"
+    return key
+
+
+def result_tables() -> str:
+    """Variables (dims, units, meaning) and attributes of a result file, checked both ways."""
+    ds = _tiny_result()
+    names = list(ds.variables)
+    missing = [n for n in names if n not in VARIABLES]
+    stale = [n for n in VARIABLES if n not in names]
+    keys = {_attr_key(k) for k in ds.attrs}
+    missing += [k for k in sorted(keys) if k not in ATTRIBUTES]
+    stale += [k for k in ATTRIBUTES if k not in keys]
+    if missing or stale:
+        raise RuntimeError(
+            "docs/hooks/graindrag_docs.py is out of date with the result file: "
+            f"undescribed {missing}, no longer written {stale}"
+        )
+    out = ["| variable | dimensions | units | meaning |", "|---|---|---|---|"]
+    for name in names:
+        v = ds[name]
+        dims = ", ".join(v.dims)
+        units = v.attrs.get("units", "")
+        extra = f" ({v.attrs['frame']} frame)" if "frame" in v.attrs else ""
+        out.append(
+            f"| `{name}` | {_cell(dims)} | {_cell(units)} | {_cell(VARIABLES[name] + extra)} |"
+        )
+    out += ["", "| attribute | units | meaning |", "|---|---|---|"]
+    for key, (unit, meaning) in ATTRIBUTES.items():
+        out.append(f"| {_code(key)} | {_cell(unit)} | {_cell(meaning)} |")
+    sizes = ", ".join(f"{k} = {v}" for k, v in ds.sizes.items())
+    out += ["", f"*Generated from a real run of {TINY_RUN['grains']} grains ({sizes}).*"]
+    return "\n".join(out)

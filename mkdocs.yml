@@ -1,0 +1,87 @@
+# graindrag documentation: `pip install -e ".[docs]" && mkdocs build --strict` (or `mkdocs serve`).
+# The strict build executes every tutorial (mkdocs-jupyter, allow_errors: false): a failing
+# cell fails the build. Bed settling is cached in $GRAINDRAG_CACHE (default ~/.cache/graindrag).
+site_name: graindrag
+site_description: Rigid intruders dragged through 2D granular media (soft-sphere DEM)
+repo_name: graindrag
+docs_dir: docs
+strict: true
+exclude_docs: |
+  hooks/
+  gen_api.py
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.indexes
+    - content.code.copy
+    - search.suggest
+
+hooks:
+  - docs/hooks/graindrag_docs.py
+
+plugins:
+  - search
+  - gen-files:
+      scripts:
+        - docs/gen_api.py
+  - mkdocs-jupyter:
+      include: ["tutorials/*.py"]
+      execute: !ENV [GRAINDRAG_DOCS_EXECUTE, true]
+      allow_errors: false
+      cache: false
+      include_source: true
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            members_order: source
+            show_submodules: false
+            filters: ["!^_"]
+            heading_level: 2
+            show_signature_annotations: true
+            separate_signature: true
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.details
+
+extra_javascript:
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - The model: model.md
+  - Runs and options: runs.md
+  - The result file: result-file.md
+  - Measurements and sign conventions: measurements.md
+  - Movies: movies.md
+  - Studies (one machine, a cluster): studies.md
+  - Tutorials:
+      - One run and its profiles: tutorials/01_one_run.py
+      - A small sweep, fits and figures: tutorials/02_small_sweep.py
+      - Reading and combining results with xarray: tutorials/03_xarray.py
+      - A custom intruder outline: tutorials/04_custom_outline.py
+  - Time step: timestep.md
+  - Resistive force theory: rft.md
+  - Dynamics: dynamics.md
+  - Reproduction record: reproduction.md
+  - Performance: performance.md
+  - Comparison with LAMMPS: vs_lammps.md
+  - API reference: reference/index.md
