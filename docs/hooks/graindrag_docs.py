@@ -90,7 +90,6 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
     "graindrag_version": ("", "version of graindrag that wrote the file"),
     "format_version": ("", "layout version of the file (graindrag.io.FORMAT_VERSION)"),
     "complete": ("", "1 once the file is fully written (crash-safe writes)"),
-    "output": ("", "path the file was written to"),
     "field_samples": ("1", "samples averaged into the field_* variables"),
     "<series>_mean": (
         "N or 1",
