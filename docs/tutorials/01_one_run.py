@@ -52,8 +52,10 @@ print(result.path)
 s = result.summary
 for key in ("drag_mean", "lift_mean", "lift_top_mean", "lift_bottom_mean", "contacts_mean"):
     print(f"{key:18s} {s[key]:+.4f} ± {s[key.replace('_mean', '_sem')]:.4f}")
-print(f"depth measured {100 * s['depth_measured']:.2f} cm, Froude {s['froude']:.2f}, "
-      f"{s['steps']} steps of {s['dt'] * 1e6:.2f} µs, {s['grains']} grains")
+print(
+    f"depth measured {100 * s['depth_measured']:.2f} cm, Froude {s['froude']:.2f}, "
+    f"{s['steps']} steps of {s['dt'] * 1e6:.2f} µs, {s['grains']} grains"
+)
 
 # %% [markdown]
 # The drag and lift series: each sample is the mean force over 1 mm of travel (every step

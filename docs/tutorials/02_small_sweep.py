@@ -74,8 +74,10 @@ print(avg[["drag", "drag_err"]].sel(shape="circle", depth=0.02).to_dataframe())
 # %%
 fit = fit_drag_speed(avg).sel(shape="circle", depth=0.02)
 a, b = float(fit["a"]), float(fit["b"])
-print(f"a = {a:.4f} ± {float(fit['a_err']):.4f} N, b = {b:.4f} ± {float(fit['b_err']):.4f} "
-      f"N s²/m², chi2_red = {float(fit['chi2_red']):.2f}")
+print(
+    f"a = {a:.4f} ± {float(fit['a_err']):.4f} N, b = {b:.4f} ± {float(fit['b_err']):.4f} "
+    f"N s²/m², chi2_red = {float(fit['chi2_red']):.2f}"
+)
 
 fig = Figure(figsize=(5, 3.5), layout="constrained")
 ax = fig.subplots()
@@ -87,7 +89,7 @@ ax.plot(vv, a + b * vv**2, label=r"$a + b V^2$")
 ax.set_xlabel("V (m/s)")
 ax.set_ylabel("drag (N)")
 ax.legend()
-fig
+fig  # noqa: B018 - the notebook shows it
 
 # %% [markdown]
 # `draw_all` draws every figure of the paper that the study's data support (`graindrag
@@ -99,4 +101,4 @@ for r in results:
     print(r.name, "drawn" if r.figure is not None else f"skipped: {r.skipped}")
 drawn = {r.name: r.figure for r in results if r.figure is not None}
 assert "fig03" in drawn, "one shape at one depth is enough for the drag-speed figure"
-drawn["fig03"]
+drawn["fig03"]  # noqa: B018 - the notebook shows it

@@ -33,8 +33,14 @@ work = Path(tempfile.mkdtemp(prefix="graindrag-tutorial-"))
 for speed in ("0.5 m/s", "1.5 m/s"):
     for seed in (0, 1):
         graindrag.run(
-            speed=speed, depth="2 cm", grains=700, width="10 cm", travel="3 cm", seed=seed,
-            threads=1, out=work / f"V{speed.split()[0]}-s{seed}.nc",
+            speed=speed,
+            depth="2 cm",
+            grains=700,
+            width="10 cm",
+            travel="3 cm",
+            seed=seed,
+            threads=1,
+            out=work / f"V{speed.split()[0]}-s{seed}.nc",
         )
 files = list_results(work)
 print([f.name for f in files])
@@ -60,8 +66,10 @@ from graindrag.analysis.blocking import block_mean_sem  # noqa: E402
 used = ds["in_average"] == 1
 values = ds["drag"].values[used.values]
 mean, sem = block_mean_sem(values, int(ds.attrs["config.measure.block_count"]))
-print(f"blocks: {mean:.5f} ± {sem:.5f} N (stored {ds.attrs['drag_mean']:.5f} ± "
-      f"{ds.attrs['drag_sem']:.5f}); plain mean of {values.size} samples {values.mean():.5f} N")
+print(
+    f"blocks: {mean:.5f} ± {sem:.5f} N (stored {ds.attrs['drag_mean']:.5f} ± "
+    f"{ds.attrs['drag_sem']:.5f}); plain mean of {values.size} samples {values.mean():.5f} N"
+)
 assert np.isclose(mean, ds.attrs["drag_mean"], rtol=1e-12)
 assert abs(values.mean() - mean) < 2 * sem
 
@@ -69,6 +77,7 @@ assert abs(values.mean() - mean) < 2 * sem
 # Combining: keep the variables wanted, average over time, label each run with its speed
 # and seed (from the attributes), then let xarray align them on a `(speed, seed)` grid.
 # Snapshots are left out: their `grain` dimension differs between beds.
+
 
 # %%
 def reduced(path: Path) -> xr.Dataset:

@@ -34,7 +34,12 @@ work = Path(tempfile.mkdtemp(prefix="graindrag-tutorial-"))
 half = 0.0127  # m: the outlines below fit in the paper's 2.54 cm intruder
 wedge = [(half, 0.0), (-half, half), (-half, -half)]  # a triangle pointing along +x
 common = dict(
-    speed="1 m/s", depth="2 cm", grains=900, width="12 cm", travel="4 cm", seed=0,
+    speed="1 m/s",
+    depth="2 cm",
+    grains=900,
+    width="12 cm",
+    travel="4 cm",
+    seed=0,
     threads=1,
 )
 runs = {
@@ -43,12 +48,20 @@ runs = {
         shape="polygon", **{"intruder.vertices": [(-x, y) for x, y in wedge]}
     ),
     "ellipse, +20°": dict(
-        shape="ellipse", **{"intruder.semi_major": half, "intruder.semi_minor": half / 2,
-                            "intruder.angle_of_attack": math.radians(20)}
+        shape="ellipse",
+        **{
+            "intruder.semi_major": half,
+            "intruder.semi_minor": half / 2,
+            "intruder.angle_of_attack": math.radians(20),
+        },
     ),
     "ellipse, -20°": dict(
-        shape="ellipse", **{"intruder.semi_major": half, "intruder.semi_minor": half / 2,
-                            "intruder.angle_of_attack": math.radians(-20)}
+        shape="ellipse",
+        **{
+            "intruder.semi_major": half,
+            "intruder.semi_minor": half / 2,
+            "intruder.angle_of_attack": math.radians(-20),
+        },
     ),
 }
 results = {
@@ -57,8 +70,10 @@ results = {
 }
 for name, r in results.items():
     s = r.summary
-    print(f"{name:18s} drag {s['drag_mean']:.3f} ± {s['drag_sem']:.3f} N, "
-          f"lift {s['lift_mean']:+.3f} ± {s['lift_sem']:.3f} N")
+    print(
+        f"{name:18s} drag {s['drag_mean']:.3f} ± {s['drag_sem']:.3f} N, "
+        f"lift {s['lift_mean']:+.3f} ± {s['lift_sem']:.3f} N"
+    )
 
 # %% [markdown]
 # The outlines as stored in each result file (`intruder_outline_x/y`, about the reference
@@ -73,7 +88,7 @@ for ax, (name, r) in zip(fig.subplots(1, len(results)), results.items(), strict=
     ax.set_aspect("equal")
     ax.set_title(name, fontsize="small")
     ax.annotate("", xy=(1.4, -1.3), xytext=(0.6, -1.3), arrowprops={"arrowstyle": "->"})
-fig
+fig  # noqa: B018 - the notebook shows it
 
 # %% [markdown]
 # A polygon's faces are its edges (`edge0`, `edge1`, ...) in counter-clockwise order from
