@@ -28,16 +28,6 @@ from graindrag.movie import (
 )
 from graindrag.plotting import PNG_DPI, plot_snapshot
 
-#: A tiny real run (400 grains in an 8 cm box, 2 cm of travel): a snapshot every 4 mm = 5.
-TINY = {
-    "grains": 400,
-    "width": "8 cm",
-    "travel": "2 cm",
-    "depth": "1.5 cm",
-    "speed": "1 m/s",
-    "threads": 1,
-    "measure.snapshot_every": "4 mm",
-}
 #: Compared pictures are box-averaged onto this grid (pixels) before differencing, which
 #: removes the antialiasing differences of drawing the same disks at 150 and 160 dpi.
 GRID = (160, 80)
@@ -45,6 +35,7 @@ GRID = (160, 80)
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> xr.Dataset:
+    """400 grains in an 8 cm box, 2 cm of travel, a snapshot every 4 mm: 5 snapshots."""
     folder = tmp_path_factory.mktemp("movie")
     out = folder / "run.nc"
     res = CliRunner().invoke(
