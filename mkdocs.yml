@@ -3,7 +3,6 @@
 # cell fails the build. Bed settling is cached in $GRAINDRAG_CACHE (default ~/.cache/graindrag).
 site_name: graindrag
 site_description: Rigid intruders dragged through 2D granular media (soft-sphere DEM)
-repo_name: graindrag
 docs_dir: docs
 strict: true
 exclude_docs: |
