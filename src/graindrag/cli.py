@@ -45,6 +45,7 @@ ALIASES = {
     "width": "container.width",
     "threads": "numerics.threads",
     "dt": "numerics.dt",
+    "backend": "numerics.backend",
 }
 
 
@@ -223,6 +224,9 @@ def run(
     seed: Annotated[int | None, Opt(help="bed seed (independent runs)")] = None,
     threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
     dt: Annotated[str | None, Opt(help='time step, "auto" (t_c/50) or a time')] = None,
+    backend: Annotated[
+        str | None, Opt(help="engine: cpu, or cuda (experimental, needs an NVIDIA GPU)")
+    ] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
     set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
@@ -251,6 +255,7 @@ def run(
             "seed": seed,
             "threads": threads,
             "dt": dt,
+            "backend": backend,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))

@@ -24,6 +24,9 @@ is named here and its default documented:
 * ``Contact.clamp_attractive``: an attractive normal force (damping while separating) is
   clamped at zero by default.
 * ``Contact.friction``: ``"coulomb"`` (the paper's pure Coulomb) or ``"regularized"``.
+* ``Numerics.backend``: ``"cpu"`` (default) or ``"cuda"``, the experimental batched GPU engine
+  of :mod:`graindrag.kernels.cuda` (same step order and contact law; forces agree with the
+  CPU engine to rounding, trajectories only statistically).
 """
 
 from __future__ import annotations
@@ -225,6 +228,9 @@ class Numerics(Section):
     threads: int | None = Field(None, ge=1, le=1024, description="default: all cores")
     max_overlap: float = Field(0.6, gt=0.0, le=2.0, description="blow-up: overlap/radius")
     max_speed: Speed = Field(100.0, gt=0.0, description="blow-up: grain speed")
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description="engine: cpu (Numba threads) or cuda (experimental, numba-cuda GPU)"
+    )
 
 
 class RunConfig(Section):

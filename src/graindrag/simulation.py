@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from .backend import engine_for
 from .config import Contact, Numerics
 from .kernels import contact as law
 from .kernels import engine
@@ -185,6 +186,7 @@ class Simulation:
         self.par[engine.PAR_MAX_SPEED] = numerics.max_speed
         self._observers: list[_Scheduled] = []
         self._fresh = True
+        self._engine_advance = engine_for(numerics)
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -277,7 +279,7 @@ class Simulation:
         numba.set_num_threads(self.threads)
         init = self._fresh
         self._fresh = False
-        status, done, self.pairs = engine.advance(
+        status, done, self.pairs = self._engine_advance(
             self.state.dyn,
             self.state.prop,
             self.rows,

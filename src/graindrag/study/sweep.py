@@ -67,7 +67,8 @@ SETTLE_PREFIX = "settle-"
 #: Retries of a task that raised (a worker that dies is rescheduled independently of this).
 DEFAULT_RETRIES = 2
 #: Keys whose stored and requested values may differ without making a run stale.
-IGNORED_CONFIG_KEYS: frozenset[str] = frozenset()
+# the engine that made a run does not make it another run: GPU and CPU files count alike
+IGNORED_CONFIG_KEYS: frozenset[str] = frozenset({"numerics.backend"})
 
 
 @dataclass
