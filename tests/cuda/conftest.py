@@ -65,7 +65,7 @@ def make_sim(
 ) -> Simulation:
     """A random, overlapping bidisperse packing in a 3 cm wide box, grains moving and spinning.
 
-    Overlaps up to ~0.4 of a radius, random velocities (0.1 m/s) and spins: every branch of the
+    Overlaps up to ~0.6 of a radius, random velocities (0.1 m/s) and spins: every branch of the
     contact law (loading, unloading, both friction directions) is hit.
     """
     rng = np.random.default_rng(seed)

@@ -57,8 +57,39 @@ def test_forces_match_cpu_on_random_states(sim_factory, twin_of, seed, shape, fr
     np.testing.assert_array_equal(cpu.prof[:, 2], gpu.prof[:, 2])  # contact counts per bin
 
 
+def test_shallow_contacts_match_cpu(twin_of) -> None:
+    """A zig-zag chain of 30 grains, each overlapping the next by 0-20 um (a real bed's
+    overlaps are ~1e-3 of a radius), moving and spinning at random."""
+    rng = np.random.default_rng(11)
+    n = 30
+    r = np.where(rng.random(n) < 0.5, 0.0015, 0.0017)
+    x = np.empty(n)
+    y = np.empty(n)
+    x[0], y[0] = 0.003, 0.01
+    for k in range(1, n):
+        step = r[k - 1] + r[k] - rng.uniform(0.0, 2e-5)
+        theta = rng.uniform(0.2, 0.6) * (1 if k % 2 else -1)
+        x[k] = x[k - 1] + step * math.cos(theta)
+        y[k] = y[k - 1] + step * math.sin(theta)
+    state = GrainState.from_arrays(
+        x, y, r, np.full(n, 40e-6), rng.normal(0, 0.1, n), rng.normal(0, 0.1, n),
+        rng.normal(0, 60.0, n),
+    )  # fmt: skip
+    cpu = Simulation(state, dt=1e-6, numerics=Numerics(threads=1))
+    gpu = twin_of(cpu, "cuda")
+    cpu._advance(0)
+    gpu._advance(0)
+    f_cpu = _by_id(cpu, cpu.frc)
+    assert np.all(np.hypot(f_cpu[FX], f_cpu[FY]) > 0)  # every grain is in contact
+    _close(f_cpu, gpu.frc)
+
+
 def test_walls_give_the_hertz_force() -> None:
-    """A grain pressed into the floor, one into each side wall: F = kappa d^1.5 - sigma v d^0.5."""
+    """A grain pressed into the floor, one into each side wall: F = kappa d^1.5 - sigma v d^0.5.
+
+    The floor grain spins: Coulomb friction mu F_N against its slip, with the lever arm from
+    its centre to the contact point (r - delta).
+    """
     r = 0.0015
     delta = np.array([2e-5, 4e-5, 1e-5])
     width = 0.02
@@ -66,7 +97,8 @@ def test_walls_give_the_hertz_force() -> None:
     y = np.array([r - delta[0], 0.01, 0.005])
     vx = np.array([0.0, -0.05, 0.02])
     vy = np.array([-0.1, 0.0, 0.0])
-    state = GrainState.from_arrays(x, y, np.full(3, r), np.full(3, 34.9e-6), vx, vy)
+    spin = np.array([20.0, 0.0, 0.0])
+    state = GrainState.from_arrays(x, y, np.full(3, r), np.full(3, 34.9e-6), vx, vy, spin)
     sim = Simulation(
         state, dt=1e-6, width=width, gravity=0.0, numerics=Numerics(threads=1, backend="cuda")
     )
@@ -74,12 +106,15 @@ def test_walls_give_the_hertz_force() -> None:
     c = Contact()
     vn = np.array([vy[0], vx[1], -vx[2]])  # grain velocity along the wall normal
     fn = c.kappa * delta**1.5 - c.sigma * vn * np.sqrt(delta)
-    # sliding grains get Coulomb friction mu |F_N| against the slip; the others none
-    expected_fx = np.array([0.0, fn[1], -fn[2]])
+    # floor: t = z x n = (-1, 0); the slip along t is -(r - delta) w < 0, so the friction is
+    # +mu F_N along t, i.e. along -x, and its torque -(r - delta) mu F_N
+    friction = c.mu_grain * fn[0]
+    expected_fx = np.array([-friction, fn[1], -fn[2]])
     expected_fy = np.array([fn[0], 0.0, 0.0])
+    expected_tq = np.array([-(r - delta[0]) * friction, 0.0, 0.0])
     np.testing.assert_allclose(sim.frc[FX], expected_fx, rtol=RTOL, atol=1e-15)
     np.testing.assert_allclose(sim.frc[FY], expected_fy, rtol=RTOL, atol=1e-15)
-    np.testing.assert_array_equal(sim.frc[TQ], 0.0)
+    np.testing.assert_allclose(sim.frc[TQ], expected_tq, rtol=RTOL, atol=1e-18)
 
 
 def test_intruder_contact_force_and_measurements() -> None:
@@ -108,6 +143,24 @@ def test_intruder_contact_force_and_measurements() -> None:
     # phi = 45 degrees lies in bin 5 of 8 over [-pi, pi)
     assert prof[5, 2] == 1 and prof[:, 2].sum() == 1
     np.testing.assert_allclose(faces[0, :2], -fn * n, rtol=1e-9)
+
+
+def test_flat_top_face_contact_counts_as_top() -> None:
+    """A grain resting on the flat top face of an inverted half circle (contact at y = 0)."""
+    rad = 0.0015
+    delta = 2e-5
+    body = shapes.inverted_half_circle(0.01)
+    state = GrainState.from_arrays(
+        np.array([0.051]), np.array([0.05 + rad - delta]), np.array([rad]), np.array([34.9e-6])
+    )
+    sim = Simulation(
+        state, dt=1e-6, width=0.1, gravity=0.0, intruder=body, intruder_position=(0.05, 0.05),
+        numerics=Numerics(threads=1, backend="cuda"), profile_bins=8,
+    )  # fmt: skip
+    sim._advance(0)
+    acc = sim.take_intruder_sums()[0]
+    assert acc[A_N] == 1 and acc[6] == 1 and acc[9] == 0
+    np.testing.assert_allclose(acc[1], -Contact().kappa * delta**1.5, rtol=1e-9)
 
 
 def test_steps_match_cpu(sim_factory, twin_of) -> None:
