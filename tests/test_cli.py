@@ -98,6 +98,7 @@ def test_toml_unknown_top_level_key(tmp_path) -> None:
         (["--set", "contact.mu_grain=-1"], "contact.mu_grain"),
         (["--set", "nonsense"], "section.name=value"),
         (["--travel", "5 m"], "right wall"),
+        (["--backend", "gpu"], "numerics.backend"),
     ],
 )
 def test_bad_flags_give_one_clear_error(args, text) -> None:

@@ -236,6 +236,8 @@ def _key(cfg: RunConfig, extra: dict) -> str:
         "threads": resolve_threads(cfg.numerics.threads),
         **extra,
     }
+    if cfg.numerics.backend != "cpu":  # other rounding, another bed (CPU keys unchanged)
+        fields["backend"] = cfg.numerics.backend
     text = json.dumps(fields, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 

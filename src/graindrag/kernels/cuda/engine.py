@@ -131,6 +131,7 @@ class BatchEngine:
         self.d["nbr"] = cuda.device_array((self.n, self.nbr_cap), dtype=np.int32)
         self.d["nnb"] = cuda.to_device(np.zeros(self.n, dtype=np.int32))
         self._cells = 0
+        self._masks: dict[bytes, object] = {}
         self.upload()
 
     @staticmethod
@@ -172,9 +173,20 @@ class BatchEngine:
             s.prof[:] = prof[self.qoff[k] : self.qoff[k + 1]]
 
     # ------------------------------------------------------------------ kernels
+    def _mask(self, values: np.ndarray) -> object:
+        """Device copy of a per-system int32 mask (cached: the same few recur every step)."""
+        host = np.ascontiguousarray(values, dtype=np.int32)
+        key = host.tobytes()
+        dev = self._masks.get(key)
+        if dev is None:
+            if len(self._masks) > 64:
+                self._masks.clear()
+            dev = self._masks[key] = cuda.to_device(host)
+        return dev
+
     def _kick(self, mode: np.ndarray) -> np.ndarray:
         d = self.d
-        dmode = cuda.to_device(mode.astype(np.int32))
+        dmode = self._mask(mode)
         kern.k_kick[_blocks(self.n), kern.TPB](
             d["g"], d["frc"], d["ref"], d["sysid"], dmode, d["par"], d["disp2"], d["bad"]
         )
@@ -186,7 +198,7 @@ class BatchEngine:
     def _rebuild(self, mask: np.ndarray) -> None:
         """Cell lists and full neighbour lists of the systems with ``mask`` set."""
         d = self.d
-        dmask = cuda.to_device(mask.astype(np.int32))
+        dmask = self._mask(mask)
         kern.k_bbox[self.nsys, kern.TPB](d["g"], d["off"], dmask, d["bbox"])
         bbox = d["bbox"].copy_to_host()
         grid = np.zeros((self.nsys, 6))
@@ -234,7 +246,7 @@ class BatchEngine:
 
     def _forces(self, act: np.ndarray) -> np.ndarray:
         d = self.d
-        dact = cuda.to_device(act.astype(np.int32))
+        dact = self._mask(act)
         kern.k_forces[_blocks(self.n), kern.TPB](
             d["g"], d["frc"], d["sysid"], dact, d["nbr"], d["nnb"], d["par"], d["opt"],
             d["cp"], d["ist"], d["prims"], d["poff"], d["ovr"], d["ovj"], d["flag"], d["rec"],
@@ -249,7 +261,7 @@ class BatchEngine:
     def _undo(self, mask: np.ndarray) -> None:
         d = self.d
         kern.k_undo[_blocks(self.n), kern.TPB](
-            d["g"], d["frc"], d["sysid"], cuda.to_device(mask.astype(np.int32)), d["par"]
+            d["g"], d["frc"], d["sysid"], self._mask(mask), d["par"]
         )
 
     # ------------------------------------------------------------------ failures

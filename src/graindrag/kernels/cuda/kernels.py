@@ -99,7 +99,7 @@ OPT_WALLS = cpu.OPT_WALLS
 OPT_INTRUDER = cpu.OPT_INTRUDER
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_kick(g, frc, ref, sysid, mode, par, disp2, bad):
     """Velocity-Verlet passes of :func:`..engine._kicks_drift`, per grain, by system mode."""
     i = cuda.grid(1)
@@ -144,7 +144,7 @@ def k_kick(g, frc, ref, sysid, mode, par, disp2, bad):
         disp2[i] = ddx * ddx + ddy * ddy
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_undo(g, frc, sysid, mask, par):
     """:func:`..engine._undo_kick_drift` for the grains of the systems with ``mask[s] != 0``."""
     i = cuda.grid(1)
@@ -164,7 +164,7 @@ def k_undo(g, frc, sysid, mask, par):
     g[G_W, i] -= half * frc[TQ, i] * g[G_INV_I, i]
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_scan(g, off, mode, disp2, bad, ist, par, sst):
     """One block per system: largest displacement, first runaway grain; move the intruder.
 
@@ -205,7 +205,7 @@ def k_scan(g, off, mode, disp2, bad, ist, par, sst):
             ist[s, I_Y] += dt * ist[s, I_VY]
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_bbox(g, off, mask, bbox):
     """One block per system (``mask[s] != 0``): bounding box of its grain centres."""
     s = cuda.blockIdx.x
@@ -240,7 +240,7 @@ def k_bbox(g, off, mask, bbox):
         bbox[s, 3] = y1
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_zero(a):
     """a[:] = 0 (int32 cell counters)."""
     i = cuda.grid(1)
@@ -248,7 +248,7 @@ def k_zero(a):
         a[i] = 0
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_bin(g, sysid, mask, grid, coff, cnt, slots, over):
     """Put each grain of a rebuilt system into its cell (order within a cell is arbitrary)."""
     i = cuda.grid(1)
@@ -268,7 +268,7 @@ def k_bin(g, sysid, mask, grid, coff, cnt, slots, over):
         over[0] = 1
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_neighbors(g, sysid, mask, grid, coff, cnt, slots, par, nbr, nnb, ref, over):
     """Full Verlet list of a grain: partners within r_i + r_j + skin, ascending index order."""
     i = cuda.grid(1)
@@ -314,7 +314,7 @@ def k_neighbors(g, sysid, mask, grid, coff, cnt, slots, par, nbr, nnb, ref, over
     ref[1, i] = yi
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_forces(g, frc, sysid, act, nbr, nnb, par, opt, cp, ist, prims, poff, ovr, ovj, flag, rec):
     """All contact forces on a grain (pairs in list order, floor, left, right wall, intruder).
 
@@ -456,7 +456,7 @@ def k_forces(g, frc, sysid, act, nbr, nnb, par, opt, cp, ist, prims, poff, ovr, 
     ovj[i] = wj
 
 
-@cuda.jit
+@cuda.jit(cache=True)
 def k_sums(off, act, opt, flag, rec, cidx, ovr, ovj, prims, poff, foff, qoff, ist, acc, faces,
            prof, sst):  # fmt: skip
     """One block per system: worst overlap, and the intruder sums in grain index order.
