@@ -164,7 +164,10 @@ def test_flat_top_face_contact_counts_as_top() -> None:
 
 
 def test_steps_match_cpu(sim_factory, twin_of) -> None:
-    """Twelve steps (list rebuilds included: a small skin) on both engines, in id order."""
+    """Twelve steps (list rebuilds included: a small skin) on both engines, in id order.
+
+    On a GPU the kicks and drifts are FMA-contracted (the CPU's are not): a few ulps per step.
+    """
     cpu = sim_factory(5, shape="ellipse", backend="cpu", skin=2e-6)
     gpu = twin_of(cpu, "cuda")
     cpu.run(12)
@@ -176,7 +179,8 @@ def test_steps_match_cpu(sim_factory, twin_of) -> None:
     _close(dyn[[W]], gpu.state.dyn[[W]], 1e-11)
     _close(_by_id(cpu, cpu.frc)[:2], gpu.frc[:2], 1e-11)
     _close(cpu.acc, gpu.acc, 1e-11)
-    np.testing.assert_allclose(gpu.ist[:2], cpu.ist[:2], rtol=0, atol=0)
+    # the GPU contracts x + dt v into one FMA: positions may differ in the last bit
+    np.testing.assert_allclose(gpu.ist[:2], cpu.ist[:2], rtol=1e-15, atol=0)
 
 
 def _same(a: Simulation, b: Simulation) -> None:
