@@ -26,7 +26,7 @@ def engine_for(numerics: Numerics) -> Callable[..., tuple[int, int, np.ndarray]]
     try:
         from numba import cuda
 
-        from .kernels.cuda import advance
+        from .kernels.cuda import advance  # noqa: F401 (checks that the backend imports)
     except ImportError as exc:
         raise ValueError(
             f"numerics.backend='cuda' needs numba-cuda (pip install 'graindrag[cuda]'): {exc}"
@@ -36,4 +36,6 @@ def engine_for(numerics: Numerics) -> Callable[..., tuple[int, int, np.ndarray]]
             "numerics.backend='cuda' found no usable NVIDIA GPU (numba.cuda.is_available() is "
             "False); use numerics.backend='cpu', or NUMBA_ENABLE_CUDASIM=1 for the simulator"
         )
-    return advance
+    from .batch import routed_advance  # alone, or batched with other threads (batch.Broker)
+
+    return routed_advance

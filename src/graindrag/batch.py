@@ -9,7 +9,10 @@ own number of steps and calls each one's observers on its own schedule, as
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,3 +82,110 @@ def run_batch(
                     obs.callback(sim)
                     obs.next_step += obs.every
     return errors
+
+
+# ------------------------------------------------------------------ lockstep batching of threads
+class Broker:
+    """Gathers the engine calls of several threads and runs them as one GPU batch.
+
+    Each thread runs ordinary code (a whole :class:`~graindrag.experiment.DragExperiment`,
+    say) after :meth:`join`; every ``numerics.backend="cuda"`` simulation advance it makes
+    waits until every joined thread has one pending, and then all of them run in one
+    :class:`~graindrag.kernels.cuda.BatchEngine` call. A thread calls :meth:`leave` when it is
+    done, so the others no longer wait for it. Each system's result is bitwise that of the
+    same call alone; only the threads' progress is in lockstep.
+    """
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._live = 0
+        self._reserved = 0
+        self._pending: list[_Request] = []
+        self.batches = 0  # engine calls made (for tests and reports)
+        self.largest = 0  # most systems in one call
+
+    def reserve(self, n: int) -> None:
+        """Hold ``n`` places for threads about to :meth:`join`, so that the first engine call
+        waits for them too (else the first threads to start would go alone)."""
+        with self._cond:
+            self._live += n
+            self._reserved += n
+
+    def join(self) -> None:
+        """The calling thread takes part: its cuda advances go through this broker."""
+        with self._cond:
+            if self._reserved > 0:
+                self._reserved -= 1
+            else:
+                self._live += 1
+        _ROUTE.broker = self
+
+    def leave(self) -> None:
+        """The calling thread is done; pending calls of the others may now run."""
+        _ROUTE.broker = None
+        with self._cond:
+            self._live -= 1
+            self._run_if_complete()
+
+    def advance(self, *args: Any) -> tuple[int, int, np.ndarray]:
+        """:func:`graindrag.kernels.cuda.advance`, batched with the other threads' calls."""
+        req = _Request(args)
+        with self._cond:
+            self._pending.append(req)
+            self._run_if_complete()
+            while not req.finished:
+                self._cond.wait()
+        if req.error is not None:
+            raise req.error
+        return req.result
+
+    def _run_if_complete(self) -> None:
+        if not self._pending or len(self._pending) < self._live:
+            return
+        batch, self._pending = self._pending, []
+        try:
+            from .kernels.cuda import BatchEngine, SystemArrays
+
+            systems = []
+            for r in batch:
+                (dyn, prop, _gr, frc, ids, _ref, _pairs, _seg, _buf, prims, ist, cp, opt, par,
+                 acc, faces, prof, stats, diag) = r.args[:19]  # fmt: skip
+                systems.append(SystemArrays(dyn, prop, frc, ids, prims, ist, cp, opt, par, acc,
+                                            faces, prof, stats, diag))  # fmt: skip
+            eng = BatchEngine(systems)
+            status, done = eng.advance(
+                np.array([r.args[19] for r in batch]), np.array([r.args[20] for r in batch])
+            )
+            eng.download()
+            for k, r in enumerate(batch):
+                r.result = (int(status[k]), int(done[k]), r.args[6])
+            self.batches += 1
+            self.largest = max(self.largest, len(batch))
+        except BaseException as exc:  # every waiting thread gets the error
+            for r in batch:
+                r.error = exc
+        for r in batch:
+            r.finished = True
+        self._cond.notify_all()
+
+
+@dataclass
+class _Request:
+    args: tuple[Any, ...]
+    finished: bool = False
+    result: tuple[int, int, np.ndarray] | None = None
+    error: BaseException | None = None
+
+
+_ROUTE = threading.local()
+
+
+def routed_advance(*args: Any) -> tuple[int, int, np.ndarray]:
+    """The cuda engine call of a Simulation: through the thread's :class:`Broker` if it joined
+    one, else alone."""
+    broker = getattr(_ROUTE, "broker", None)
+    if broker is not None:
+        return broker.advance(*args)
+    from .kernels.cuda import advance
+
+    return advance(*args)

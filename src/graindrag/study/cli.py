@@ -64,6 +64,12 @@ def sweep(
     scheduler: Annotated[str | None, Opt(help="existing Dask scheduler, tcp://HOST:PORT")] = None,
     json_: Annotated[bool, Opt("--json", help="end with a one-line JSON summary")] = False,
     quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    backend: Annotated[
+        str | None, Opt(help="engine of every run: cpu, or cuda (experimental)")
+    ] = None,
+    batch: Annotated[
+        int | None, Opt(help="with --backend cuda: runs at a time in one GPU batch (no Dask)")
+    ] = None,
 ) -> None:
     """Run a study (grid of drag runs) on Dask; finished runs are skipped when run again."""
     from ..cli import parse_sets
@@ -82,6 +88,10 @@ def sweep(
         }
         params: dict[str, Any] = {"grains": grains, "width": width, "travel": travel}
         params.update(parse_sets(set_))
+        if backend is not None:
+            params["numerics.backend"] = backend
+        if batch is not None and batch < 1:
+            raise ValueError(f"--batch must be >= 1 run, got {batch}")
         base = None
         if study is None and preset is None and out is not None:
             base = read_spec(out)  # resume (and possibly extend) the recorded study
@@ -109,6 +119,7 @@ def sweep(
             scheduler=scheduler,
             progress=show,
             report=lambda text: err.print(text, highlight=False, soft_wrap=True),
+            batch=batch,
         )
     except KeyboardInterrupt:
         err.print(

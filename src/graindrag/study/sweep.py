@@ -348,6 +348,7 @@ def sweep(
     progress: bool = False,
     report: Reporter | None = None,
     runner: Callable[..., dict[str, Any]] = run_task,
+    batch: int | None = None,
 ) -> SweepSummary:
     """Run every run of ``spec`` not yet done into ``out``; returns what was done.
 
@@ -356,6 +357,8 @@ def sweep(
     closed at the end. ``cache`` defaults to ``out/beds``. ``progress`` draws a rich progress
     bar on stderr; ``report`` receives one-line notes (dashboard link, failures). ``runner``
     replaces :func:`run_task` (same signature), e.g. to inject faults in tests.
+    ``batch``: run on this process's GPU instead of Dask, up to ``batch`` runs at a time in
+    one batched engine (every run needs ``numerics.backend="cuda"``; see :func:`_run_batched`).
     """
     t0 = time.perf_counter()
     note = report or (lambda text: None)
@@ -378,6 +381,10 @@ def sweep(
         summary.wall_s = time.perf_counter() - t0
         return summary
     todo.sort(key=lambda t: -t.cost)  # longest first
+    if batch is not None:
+        _run_batched(todo, cache_path, batch, summary, progress, note, runner)
+        summary.wall_s = time.perf_counter() - t0
+        return summary
     from distributed import as_completed
 
     own = client is None
@@ -432,6 +439,64 @@ def sweep(
     return summary
 
 
+def _run_batched(
+    todo: list[RunTask],
+    cache_path: str,
+    batch: int,
+    summary: SweepSummary,
+    progress: bool,
+    note: Reporter,
+    runner: Callable[..., dict[str, Any]],
+) -> None:
+    """The runs as threads of this process, their GPU steps batched (:class:`..batch.Broker`).
+
+    Up to ``batch`` runs go at once, each in its own thread doing exactly what a Dask worker
+    does (:func:`settle_task` for each bed first, then :func:`run_task`: the usual per-run
+    result files, so the study stays resumable and mixes with CPU-made files); every engine
+    call of the running threads is gathered into one batch. A finished run's slot is taken by
+    the next one (longest first).
+    """
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from ..batch import Broker
+
+    if batch < 1:
+        raise ValueError(f"batch must be >= 1 run, got {batch}")
+    for t in todo:
+        if t.config.numerics.backend != "cuda":
+            raise ValueError(
+                f"batch={batch} runs on the GPU: every run needs numerics.backend='cuda', "
+                f"{t.name} has {t.config.numerics.backend!r} (--backend cuda)"
+            )
+    broker = Broker()
+
+    def joined(fn: Callable[..., Any], *args: Any) -> Any:
+        broker.join()
+        try:
+            return fn(*args)
+        finally:
+            broker.leave()
+
+    beds = {bed_group(t.config): t for t in todo}
+    with ThreadPoolExecutor(max_workers=batch, thread_name_prefix="graindrag-gpu") as pool:
+        broker.reserve(min(batch, len(beds)))
+        for fut in [
+            pool.submit(joined, settle_task, t.config.model_dump(), cache_path)
+            for t in beds.values()
+        ]:
+            try:
+                fut.result()
+            except Exception as exc:  # the runs of that bed then fail with the reason
+                note(f"settling failed: {type(exc).__name__}: {exc}")
+        broker.reserve(min(batch, len(todo)))
+        futures = {
+            pool.submit(joined, runner, t.config.model_dump(), str(t.path), cache_path): t
+            for t in todo
+        }
+        _collect(as_completed(futures), futures, summary, progress, note)
+    note(f"gpu: {broker.batches} batched engine calls, up to {broker.largest} runs each")
+
+
 def _quiet_shutdown() -> None:
     """Silence Dask's and tornado's logs while an interrupted sweep tears its cluster down:
     the cancellation of runs in flight is intended, its tracebacks tell the user nothing."""
@@ -484,4 +549,5 @@ def _collect(
                 summary.failed[task.name] = str(record.get("error"))
                 note(f"run {task.name} failed: {record.get('error')}")
             bar.update(tid, advance=task.cost, done=str(finished))
-            fut.release()
+            if hasattr(fut, "release"):  # a Dask future (not a thread's, see _run_batched)
+                fut.release()
