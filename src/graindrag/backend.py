@@ -7,11 +7,15 @@ so the simulation does not care which one drives it.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .config import Numerics
 from .kernels import engine
+
+if TYPE_CHECKING:
+    from .simulation import Simulation
 
 
 def engine_for(numerics: Numerics) -> Callable[..., tuple[int, int, np.ndarray]]:
@@ -39,3 +43,26 @@ def engine_for(numerics: Numerics) -> Callable[..., tuple[int, int, np.ndarray]]
     from .batch import routed_advance  # alone, or batched with other threads (batch.Broker)
 
     return routed_advance
+
+
+def cpu_lists(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+    """A CPU half list ``(pairs, seg)`` of ``sim``'s grains in ITS memory order, for the
+    diagnostics (energy, contact numbers, overlaps) of a simulation whose engine keeps its own
+    list (the GPU's). Built on a CPU copy (which re-sorts its grains) and mapped back by id;
+    all pairs go in the first chunk of ``seg``."""
+    from .simulation import Simulation
+
+    numerics = sim.numerics.model_copy(update={"backend": "cpu"})
+    twin = Simulation(
+        sim.state.copy(), dt=sim.dt, contact=sim.contact, gravity=sim.gravity, width=sim.width,
+        numerics=numerics,
+    )  # fmt: skip
+    twin._advance(0)
+    listed = np.concatenate([twin.pairs[:, a:b] for a, b in twin.seg], axis=1)
+    where = np.empty(sim.state.n, dtype=np.int64)  # memory index of each id in sim
+    where[sim.state.ids] = np.arange(sim.state.n)
+    pairs = where[twin.state.ids[listed]].astype(sim.pairs.dtype)
+    seg = np.zeros_like(sim.seg)
+    seg[:, 0] = seg[:, 1] = pairs.shape[1]
+    seg[0, 0] = 0
+    return pairs, seg

@@ -382,6 +382,10 @@ class Simulation:
     def _ensure_lists(self) -> None:
         if self._fresh:
             self._advance(0)
+        if self.numerics.backend != "cpu":  # that engine keeps its own list: make a CPU one
+            from .backend import cpu_lists
+
+            self.pairs, self.seg = cpu_lists(self)
 
     def potential_energy(self) -> float:
         """Gravity plus Hertz energy in grain and wall contacts (intruder contacts excluded)."""

@@ -247,3 +247,16 @@ def test_backend_is_validated() -> None:
 def test_run_batch_refuses_cpu_simulations(sim_factory) -> None:
     with pytest.raises(ValueError, match="numerics.backend='cuda'"):
         run_batch([sim_factory(1, n=8, backend="cpu")], 1)
+
+
+def test_diagnostics_of_a_cuda_simulation_match_the_cpu(sim_factory, twin_of) -> None:
+    """Energy, contact numbers and worst overlap come from a CPU list mapped to GPU order."""
+    gpu = sim_factory(15, shape=None)
+    gpu.run(3)
+    cpu = twin_of(gpu, "cpu")
+    counts = gpu.contact_numbers()
+    assert counts.sum() > 0
+    ref = cpu.contact_numbers()  # in the CPU's (re-sorted) memory order
+    np.testing.assert_array_equal(counts[np.argsort(gpu.state.ids)], ref[np.argsort(cpu.state.ids)])
+    assert gpu.max_overlap_ratio() == cpu.max_overlap_ratio() > 0
+    assert math.isclose(gpu.potential_energy(), cpu.potential_energy(), rel_tol=1e-13)
