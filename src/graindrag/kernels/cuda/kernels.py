@@ -378,40 +378,30 @@ def k_forces(g, frc, sysid, act, nbr, nnb, par, opt, cp, ist, prims, poff, ovr, 
     cps = cp[s]
     if opt[s, OPT_WALLS] == 1:
         width = par[s, PAR_WIDTH]
-        delta = ri - yi
-        if delta > 0.0:
-            bfx, bfy, btq, _ = body_contact(
-                delta, 0.0, 1.0, vxi, vyi, wi, max(yi, 0.0), cps, GRAIN_WALL, clamp, model
-            )
-            fx += bfx
-            fy += bfy
-            tq += btq
-            if delta / ri > worst:
-                worst = delta / ri
-                wj = -1
-        delta = ri - xi
-        if delta > 0.0:
-            bfx, bfy, btq, _ = body_contact(
-                delta, 1.0, 0.0, vxi, vyi, wi, max(xi, 0.0), cps, GRAIN_WALL, clamp, model
-            )
-            fx += bfx
-            fy += bfy
-            tq += btq
-            if delta / ri > worst:
-                worst = delta / ri
-                wj = -1
-        gap = width - xi
-        delta = ri - gap
-        if delta > 0.0:
-            bfx, bfy, btq, _ = body_contact(
-                delta, -1.0, 0.0, vxi, vyi, wi, max(gap, 0.0), cps, GRAIN_WALL, clamp, model
-            )
-            fx += bfx
-            fy += bfy
-            tq += btq
-            if delta / ri > worst:
-                worst = delta / ri
-                wj = -1
+        for side in range(3):  # floor, left wall, right wall: the CPU's order
+            if side == 0:
+                gap = yi
+                nx = 0.0
+                ny = 1.0
+            elif side == 1:
+                gap = xi
+                nx = 1.0
+                ny = 0.0
+            else:
+                gap = width - xi
+                nx = -1.0
+                ny = 0.0
+            delta = ri - gap
+            if delta > 0.0:
+                bfx, bfy, btq, _ = body_contact(
+                    delta, nx, ny, vxi, vyi, wi, max(gap, 0.0), cps, GRAIN_WALL, clamp, model
+                )
+                fx += bfx
+                fy += bfy
+                tq += btq
+                if delta / ri > worst:
+                    worst = delta / ri
+                    wj = -1
     flag[i] = 0
     if opt[s, OPT_INTRUDER] == 1:
         px = xi - ist[s, I_X]
