@@ -33,6 +33,7 @@ def test_threads_through_a_broker_equal_each_alone(sim_factory) -> None:
         sim.run(steps)
         alone.append(sim)
     broker = Broker()
+    broker.reserve(3)  # the first call waits for all three threads
     batched = [sim_factory(**k) for k in kw]
     errors: list[BaseException] = []
 
@@ -56,6 +57,8 @@ def test_threads_through_a_broker_equal_each_alone(sim_factory) -> None:
         t.join(timeout=300)
     assert not errors
     assert broker.largest == 3  # the first calls of all three ran as one batch
+    # lockstep: (3, 2, 4 steps) for all three, then the third is done: (3, 2), then (1, 1)
+    assert broker.batches == 3
     for a, b in zip(alone, batched, strict=True):
         _same(a, b)
 
