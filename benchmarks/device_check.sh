@@ -47,11 +47,9 @@ if [ "${#missing[@]}" -gt 0 ]; then
   if [ ! -d wheels ]; then
     stamp "ERROR: ./wheels is missing (see the pip download command at the top of this script)"
   fi
-  for mod in "${missing[@]}"; do
-    pkg="$mod"; [ "$mod" = dask ] && pkg="dask[distributed]"
-    timeout 120 "$PY" -m pip install --no-index --find-links wheels "$pkg" \
-      >> "$OUT/pip.txt" 2>&1 || stamp "could not install $pkg (see pip.txt)"
-  done
+  pkgs=("${missing[@]/#dask/dask[distributed]}")
+  timeout 60 "$PY" -m pip install --no-index --find-links wheels "${pkgs[@]}" \
+    > "$OUT/pip.txt" 2>&1 || stamp "could not install ${pkgs[*]} (see pip.txt)"
 fi
 export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}"
 # DEVICE_CHECK_SIMULATOR=1 and small BENCH_ARGS: a dry run of this script without a GPU
@@ -62,7 +60,7 @@ export NUMBA_NUM_THREADS=1
 
 # 2. the CUDA tests on the GPU (kernels compile on first use: about a minute)
 stamp "tests/cuda on the GPU"
-timeout 200 "$PY" -m pytest -q -p no:cacheprovider tests/cuda --junitxml="$OUT/tests_cuda.xml" \
+timeout 210 "$PY" -m pytest -q -p no:cacheprovider tests/cuda --junitxml="$OUT/tests_cuda.xml" \
   > "$OUT/tests_cuda.txt" 2>&1
 rc_tests=$?
 tail -n 25 "$OUT/tests_cuda.txt"
@@ -71,7 +69,7 @@ stamp "tests/cuda exit status $rc_tests"
 # 3. throughput: one paper-size system, batches of 8, 32, 80, and the CPU engine on 1 thread
 stamp "benchmarks/gpu_throughput.py"
 # shellcheck disable=SC2086
-timeout 240 "$PY" benchmarks/gpu_throughput.py --json --out "$OUT/gpu_throughput.json" ${BENCH_ARGS:-} \
+timeout 170 "$PY" benchmarks/gpu_throughput.py --json --out "$OUT/gpu_throughput.json" ${BENCH_ARGS:-} \
   > "$OUT/gpu_throughput.stdout" 2> "$OUT/gpu_throughput.stderr"
 rc_bench=$?
 cat "$OUT/gpu_throughput.stderr" | tail -n 30
