@@ -148,6 +148,9 @@ def run(
     far_field: Annotated[
         str | None, Opt(help="live (every grain integrated) or frozen (quiescent far field held)")
     ] = None,
+    backend: Annotated[
+        str | None, Opt(help="engine: cpu, or cuda (experimental, needs an NVIDIA GPU)")
+    ] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
     set_: Annotated[
@@ -206,6 +209,7 @@ def run(
             "lock": lock,
             "spin": spin,
             "measure.snapshot_every": snapshot_every,
+            "backend": backend,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))

@@ -32,6 +32,9 @@ is named here and its default documented:
 * ``Contact.clamp_attractive``: an attractive normal force (damping while separating) is
   clamped at zero by default.
 * ``Contact.friction``: ``"coulomb"`` (the paper's pure Coulomb) or ``"regularized"``.
+* ``Numerics.backend``: ``"cpu"`` (default) or ``"cuda"``, the experimental batched GPU engine
+  of :mod:`graindrag.kernels.cuda` (same step order and contact law; forces agree with the
+  CPU engine to rounding, trajectories only statistically).
 """
 
 from __future__ import annotations
@@ -331,6 +334,9 @@ class Numerics(Section):
         description="wake when the net contact force departs by this fraction of the load scale",
     )
     freeze_interval: Time = Field(1e-3, gt=0.0, le=10.0, description="time between freeze checks")
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description="engine: cpu (Numba threads) or cuda (experimental, numba-cuda GPU)"
+    )
 
 
 class RunConfig(Section):

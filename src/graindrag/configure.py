@@ -38,7 +38,7 @@ __all__ = [
 #: The flags of ``graindrag run`` that set a config value (in the order of ``--help``).
 RUN_FLAGS = (
     "shape", "diameter", "speed", "depth", "grains", "width", "travel", "seed", "threads", "dt",
-    "far_field",
+    "far_field", "backend",
 )  # fmt: skip
 #: Short names and the ``section.name`` keys they stand for.
 ALIASES: dict[str, str] = {
@@ -54,6 +54,7 @@ ALIASES: dict[str, str] = {
     "threads": "numerics.threads",
     "dt": "numerics.dt",
     "far_field": "numerics.far_field",
+    "backend": "numerics.backend",
     # motion modes (graindrag.motion)
     "motion": "drag.motion",
     "force": "drag.force",

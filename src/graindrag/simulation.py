@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from .backend import engine_for
 from .config import Contact, Numerics
 from .kernels import contact as law
 from .kernels import engine
@@ -218,6 +219,7 @@ class Simulation:
             self._check_frozen(numerics, contact)
         self._observers: list[_Scheduled] = []
         self._fresh = True
+        self._engine_advance = engine_for(numerics)
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -330,7 +332,7 @@ class Simulation:
         numba.set_num_threads(self.threads)
         init = self._fresh
         self._fresh = False
-        status, done, self.pairs = engine.advance(
+        status, done, self.pairs = self._engine_advance(
             self.state.dyn,
             self.state.prop,
             self.rows,
@@ -464,6 +466,10 @@ class Simulation:
     def _ensure_lists(self) -> None:
         if self._fresh:
             self._advance(0)
+        if self.numerics.backend != "cpu":  # that engine keeps its own list: make a CPU one
+            from .backend import cpu_lists
+
+            self.pairs, self.seg = cpu_lists(self)
 
     def potential_energy(self) -> float:
         """Gravity plus Hertz energy in grain and wall contacts (intruder contacts excluded)."""
