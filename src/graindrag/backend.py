@@ -13,6 +13,8 @@ import numpy as np
 
 from .config import Numerics
 from .kernels import engine
+from .kernels.layout import I_ANGLE, I_OMEGA
+from .kernels.motion import MODE_VELOCITY, MP_MODE
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -42,7 +44,22 @@ def engine_for(numerics: Numerics) -> Callable[..., tuple[int, int, np.ndarray]]
         )
     from .batch import routed_advance  # alone, or batched with other threads (batch.Broker)
 
-    return routed_advance
+    def cuda_advance(dyn, prop, gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt,
+                     par, acc, faces, prof, stats, diag, nsteps, init, mpar):  # fmt: skip
+        """The CPU engine's signature on the GPU engine: it has no frozen far field (refused
+        above) and moves the intruder at its prescribed velocity only (other motion modes
+        and a prescribed spin are refused here)."""
+        del fz  # all grains move on the GPU
+        if int(mpar[MP_MODE]) != MODE_VELOCITY or ist[I_OMEGA] != 0.0 or ist[I_ANGLE] != 0.0:
+            raise ValueError(
+                "numerics.backend='cuda' supports drag.motion='velocity' without spin or "
+                "angle only; use numerics.backend='cpu' for the other motion modes"
+            )
+        return routed_advance(dyn, prop, gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp,
+                              opt, par, acc, faces, prof, stats, diag, nsteps, init)
+        # fmt: skip
+
+    return cuda_advance
 
 
 def cpu_lists(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
