@@ -33,6 +33,16 @@ def top_level_names() -> dict[str, str]:
     return out
 
 
+def summary(name: str) -> str:
+    """The first paragraph of a top-level name's docstring, as plain text."""
+    import inspect
+
+    import graindrag
+
+    doc = inspect.getdoc(getattr(graindrag, name)) or ""
+    return doc.split("\n\n", 1)[0].replace("\n", " ")
+
+
 def public_modules() -> list[str]:
     """Dotted names of graindrag's public modules and packages, sorted."""
     out = []
@@ -56,13 +66,20 @@ def main() -> None:
         "## Top level (`graindrag.__all__`)",
         "",
     ]
+    modules = set(public_modules())
     for name, target in top_level_names().items():
         page = f"reference/graindrag.{name}.md"
+        home = target.rsplit(".", 1)[0]
         with mkdocs_gen_files.open(page, "w") as f:
             f.write(f"# graindrag.{name}\n\n")
-            if target != f"graindrag.{name}":
-                f.write(f"`graindrag.{name}` is `{target}`.\n\n")
-            f.write(f"::: {target}\n    options:\n      show_root_heading: false\n")
+            if home in modules and home != "graindrag":
+                # documented once, on its module's page (one primary anchor per object, so
+                # cross-references in signatures resolve without ambiguity)
+                f.write(f"`graindrag.{name}` is [`{target}`]({home}.md#{target}), documented "
+                        f"with its module [`{home}`]({home}.md).\n\n")
+                f.write(summary(name) + "\n")
+            else:
+                f.write(f"::: {target}\n    options:\n      show_root_heading: false\n")
         index.append(f"- [`graindrag.{name}`](graindrag.{name}.md)")
     index += ["", "## Modules", ""]
     for module in public_modules():

@@ -43,6 +43,15 @@ VARIABLES: dict[str, str] = {
     "contacts": "number of grain-intruder contacts, mean over the sample interval",
     "contacts_top": "contacts on the top half",
     "contacts_bottom": "contacts on the bottom half",
+    "torque": "torque of the grains' forces on the intruder about its reference point "
+    "(counter-clockwise > 0), mean over the sample interval",
+    "speed": "intruder speed: distance between successive samples over their time",
+    "x_intruder": "intruder reference point x at the end of each sample",
+    "y_intruder": "intruder reference point y at the end of each sample",
+    "angle": "intruder angle (counter-clockwise from its starting orientation)",
+    "vx_intruder": "intruder velocity x at the end of each sample",
+    "vy_intruder": "intruder velocity y at the end of each sample",
+    "omega": "intruder angular velocity (counter-clockwise > 0)",
     "face": "names of the outline's faces (circle: surface; half circles: curved, flat; "
     "polygon: edge0, edge1, ...)",
     "face_drag": "drag per face of the outline",
@@ -80,7 +89,7 @@ VARIABLES: dict[str, str] = {
 }
 
 _SERIES = "drag, lift, drag_top, drag_bottom, lift_top, lift_bottom, contacts, " + (
-    "contacts_top, contacts_bottom"
+    "contacts_top, contacts_bottom, torque, speed"
 )
 #: Meaning and unit of every global attribute (``config.*`` is described once).
 ATTRIBUTES: dict[str, tuple[str, str]] = {
@@ -116,6 +125,20 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
     "cpu_s": ("s", "CPU time of the whole run"),
     "drag_wall_s": ("s", "wall time of the drag phase"),
     "particle_steps_per_s": ("s-1", "grains x steps / drag_wall_s"),
+    "far_field": ("", "numerics.far_field of the run: live, or frozen (kernels/farfield.py)"),
+    "moving_fraction_mean": ("1", "fraction of the grains integrated, mean over the drag "
+                             "steps (1 for a live far field)"),
+    "frozen_events": ("1", "grains frozen during the drag, net of those unfrozen at once"),
+    "wake_events": ("1", "frozen grains woken during the drag"),
+    "wake_rebuilds": ("1", "neighbour-list rebuilds forced by wakes"),
+    "motion": ("", "drag.motion: velocity, force, spring or free"),
+    "x_intruder": ("m", "intruder reference point x at the end of the run"),
+    "y_intruder": ("m", "intruder reference point y at the end of the run"),
+    "angle": ("rad", "intruder angle at the end of the run"),
+    "omega": ("rad s-1", "intruder angular velocity at the end of the run"),
+    "intruder_mass": ("kg", "intruder mass (motion modes; drag.intruder_density x "
+                      "drag.intruder_thickness x outline area, or drag.intruder_mass)"),
+    "intruder_inertia": ("kg m2", "intruder moment of inertia about its reference point"),
     "config.<section>.<name>": (
         "SI",
         "every option of the run's configuration (see the model page); 'default' where the "
