@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..config import RunConfig, flatten_for_attrs
 from ..experiment import SUMMARY_SERIES
 from ..io import ENGINE, FORMAT_VERSION
 from ..physics import froude, trail_onset_speed
@@ -61,6 +62,7 @@ __all__ = [
     "fit_lift_speed",
     "halfway_speed",
     "linear_fit",
+    "load_study",
     "report_tables",
     "trail_onset",
     "write_report",
@@ -86,6 +88,13 @@ PROFILES = ("profile_drag", "profile_lift", "profile_contacts")
 FIELDS = ("field_number_density", "field_area_fraction", "field_vx", "field_vy")
 #: Config keys that differ between the runs of one study by design.
 VARYING_CONFIG = frozenset({"intruder.shape", "drag.speed", "drag.depth", "bed.seed"})
+#: Numerical settings a study is most likely to mix when it is resumed with new settings:
+#: listed first, value by value, when runs disagree.
+NUMERICS_CONFIG = ("config.numerics.dt_fraction", "config.numerics.far_field")
+#: Summary key of the far-field treatment; files written before it existed ran "live".
+FAR_FIELD_DEFAULT = "live"
+#: A mix of settings names at most this many files of each minority value.
+MIX_FILES_SHOWN = 3
 #: Above this many bytes of fields the combined dataset leaves them out.
 FIELD_MEMORY_LIMIT = 2e9
 #: Packed-density reference of the wake ratio: this percentile of the cells holding grains
@@ -135,6 +144,7 @@ def _read_complete_run(path: Path, fields: bool) -> dict[str, Any] | None:
         if mask is None or not mask.any():
             mask = np.ones(ds.sizes["time"], dtype=bool)
         rec: dict[str, Any] = {"attrs": attrs, "path": path}
+        rec["far_field"] = str(attrs.get("far_field", FAR_FIELD_DEFAULT))
         rec["phi"] = ds["phi"].values
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -158,24 +168,58 @@ def _value(v: Any) -> Any:
     return v.item() if hasattr(v, "item") and getattr(v, "size", 1) == 1 else v
 
 
+def _config_defaults() -> dict[str, Any]:
+    """``config.*`` attrs of the default run config: the value a file written before a
+    setting existed ran with (e.g. ``numerics.far_field = "live"``)."""
+    try:
+        flat = flatten_for_attrs(RunConfig())
+    except Exception:  # a default that no longer validates: compare what the files hold
+        return {}
+    return {f"config.{k}": v for k, v in flat.items()}
+
+
+def _mix_text(key: str, groups: dict[str, list[str]]) -> str:
+    """``key: v1 (n runs), v2 (m runs: a.nc, b.nc, ...)``: most common value first, files
+    named for the others."""
+    parts = []
+    for k, (value, files) in enumerate(sorted(groups.items(), key=lambda kv: -len(kv[1]))):
+        text = f"{value} ({len(files)} run{'s' if len(files) != 1 else ''}"
+        if k > 0:
+            shown = ", ".join(files[:MIX_FILES_SHOWN])
+            text += f": {shown}{', ...' if len(files) > MIX_FILES_SHOWN else ''}"
+        parts.append(text + ")")
+    return f"{key[7:]}: {', '.join(parts)}"
+
+
 def _check_common(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """The config shared by every run; ValueError naming keys where runs disagree."""
-    common = {k: _value(v) for k, v in _config_attrs(records[0]["attrs"]).items()}
-    bad: dict[str, tuple[Any, Any, str]] = {}
-    for rec in records[1:]:
-        cfg = {k: _value(v) for k, v in _config_attrs(rec["attrs"]).items()}
-        for key in set(common) | set(cfg):
-            if key[7:] in VARYING_CONFIG:
-                continue
-            if common.get(key) != cfg.get(key) and key not in bad:
-                bad[key] = (common.get(key), cfg.get(key), rec["path"].name)
-    if bad:
-        text = "; ".join(f"{k}: {a!r} vs {b!r} ({f})" for k, (a, b, f) in sorted(bad.items()))
+    """The config shared by every run; ValueError listing, key by key, the values and how
+    many runs hold each where runs disagree (numerics.dt_fraction and numerics.far_field
+    first). A key a file lacks counts as its default value."""
+    defaults = _config_defaults()
+    configs = [{k: _value(v) for k, v in _config_attrs(rec["attrs"]).items()} for rec in records]
+    keys = sorted({k for cfg in configs for k in cfg if k[7:] not in VARYING_CONFIG})
+    common: dict[str, Any] = {}
+    mixes: dict[str, dict[str, list[str]]] = {}
+    for key in keys:
+        groups: dict[str, list[str]] = {}
+        first: dict[str, Any] = {}
+        for rec, cfg in zip(records, configs, strict=True):
+            value = cfg.get(key, defaults.get(key))
+            groups.setdefault(repr(value), []).append(rec["path"].name)
+            first.setdefault(repr(value), value)
+        if len(groups) > 1:
+            mixes[key] = groups
+        else:
+            common[key] = next(iter(first.values()))
+    if mixes:
+        order = sorted(mixes, key=lambda k: (k not in NUMERICS_CONFIG, k))
+        text = "; ".join(_mix_text(k, mixes[k]) for k in order)
         raise ValueError(
             f"the runs of this study were made with different parameters ({text}); "
-            "put studies with different parameters in different directories"
+            "put studies with different parameters in different directories "
+            "(or move the odd runs out of this one)"
         )
-    return {k: v for k, v in common.items() if k[7:] not in VARYING_CONFIG}
+    return common
 
 
 def _key(value: float) -> float:
@@ -230,6 +274,7 @@ def combine(study_dir: str | Path, *, fields: bool = True) -> xr.Dataset:
     data = {name: np.full(shape4, np.nan) for name in (*SERIES_SCALARS, *EXTRA_SCALARS)}
     data["wake_density"] = np.full(shape4, np.nan)
     run_file = np.full(shape4, "", dtype=object)
+    far_field = np.full(shape4, "", dtype=object)
     common = _check_common(records) if records else {}
     phi = records[0]["phi"] if records else np.zeros(0)
     prof = {name: np.full((*shape4, phi.size), np.nan) for name in PROFILES}
@@ -255,6 +300,7 @@ def combine(study_dir: str | Path, *, fields: bool = True) -> xr.Dataset:
                 data[name][i] = float(a[name])
         data["wake_density"][i] = rec["wake_density"]
         run_file[i] = str(rec["path"])
+        far_field[i] = rec["far_field"]
         for name, values in rec["profiles"].items():
             if values.shape == phi.shape:
                 prof[name][i] = values
@@ -272,6 +318,7 @@ def combine(study_dir: str | Path, *, fields: bool = True) -> xr.Dataset:
         },
     )
     ds["run_file"] = (dims, run_file)
+    ds["far_field"] = (dims, far_field)
     if phi.size:
         ds = ds.assign_coords(phi=("phi", phi, {"units": "rad"}))
         for name, values in prof.items():
@@ -587,7 +634,11 @@ def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
         rate = ds["particle_steps_per_s"].values[done]
         throughput = float(np.median(rate)) if rate.size else math.nan
         basis = "median drag-phase wall-clock rate"
-    settle_per_grain = _settle_cost_per_grain(Path(ds.attrs.get("study_dir", ".")))
+    settle_per_grain = float(
+        ds.attrs["settle_core_s_per_grain"]
+        if "settle_core_s_per_grain" in ds.attrs  # a compact record keeps no beds
+        else _settle_cost_per_grain(Path(ds.attrs.get("study_dir", ".")))
+    )
     row: dict[str, float | str] = {
         "runs": float(done.sum()),
         "wall_core_hours": float(np.nansum(wall) / 3600.0),
@@ -608,16 +659,28 @@ def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
     return row
 
 
+def load_study(study_dir: str | Path, *, fields: bool = True) -> tuple[xr.Dataset, xr.Dataset]:
+    """The :func:`combine` and :func:`average` datasets of a study directory: from its run
+    files, or from its compact record (``runs.csv`` + ``averaged.nc`` of
+    :mod:`graindrag.study.record`, whose per-run table holds scalars only)."""
+    from .record import is_compact, read_compact
+
+    if is_compact(study_dir):
+        return read_compact(study_dir)
+    ds = combine(study_dir, fields=fields)
+    return ds, average(ds)
+
+
 def report_tables(study_dir: str | Path) -> dict[str, Any]:
-    """Every report table of a study as pandas DataFrames, keyed by CSV stem."""
+    """Every report table of a study (run files or compact record) as pandas DataFrames,
+    keyed by CSV stem."""
     import pandas as pd
 
-    ds = combine(study_dir, fields=True)
-    avg = average(ds)
+    ds, avg = load_study(study_dir, fields=True)
     suffixes = ("", "_sem", "_sem_time", "_err")
     series = [f"{k}{x}" for k in SUMMARY_SERIES for x in suffixes]
     summary = _frame(avg, ["n_seeds", *series, "wake_density", "wake_density_sem"])
-    runs = _frame(ds, [*SERIES_SCALARS, *EXTRA_SCALARS, "wake_density", "run_file"])
+    runs = _frame(ds, [*SERIES_SCALARS, *EXTRA_SCALARS, "wake_density", "far_field", "run_file"])
     onset = trail_onset(avg)
     tables: dict[str, Any] = {
         "summary": summary,

@@ -1,4 +1,5 @@
-"""``graindrag sweep``, ``report`` and ``figures``: :func:`register` adds them to the app.
+"""``graindrag sweep``, ``report``, ``figures`` and ``export-study``: :func:`register` adds
+them to the app.
 
 This module imports only typer and the standard library at import time: ``graindrag.cli``
 imports it while it is itself being imported, so the study modules (and Dask, matplotlib)
@@ -239,7 +240,9 @@ def _print_tables(tables: dict[str, Any]) -> None:
 
 
 def report(
-    study_dir: Annotated[Path, Arg(help="a study directory written by graindrag sweep")],
+    study_dir: Annotated[
+        Path, Arg(help="a study directory written by graindrag sweep, or its export-study record")
+    ],
 ) -> None:
     """Print a study's tables (averages, fits, trail onset, cost); write them as CSV."""
     from .analysis import report_tables, write_report
@@ -258,9 +261,14 @@ def report(
 
 
 def figures(
-    study_dir: Annotated[Path, Arg(help="a study directory written by graindrag sweep")],
+    study_dir: Annotated[
+        Path, Arg(help="a study directory written by graindrag sweep, or its export-study record")
+    ],
     vs: Annotated[str, Opt(help="speed axis: v (cm/s) or fr (Froude number)")] = "v",
     only: Annotated[str | None, Opt(help='a subset, e.g. "fig03,fig17"')] = None,
+    out: Annotated[Path | None, Opt(help="folder for the figures (default STUDY_DIR/figures)")] = (
+        None
+    ),
 ) -> None:
     """Draw the paper's figures (fig02 ... fig25) that the study's data support."""
     from .figures import draw_all
@@ -270,7 +278,7 @@ def figures(
     if not study_dir.is_dir():
         _fail(ValueError(f"{study_dir} is not a directory"))
     try:
-        results = draw_all(study_dir, vs=vs.lower(), only=parse_list(only))
+        results = draw_all(study_dir, vs=vs.lower(), only=parse_list(only), out=out)
     except ValueError as exc:
         _fail(exc)
     for res in results:
@@ -281,8 +289,28 @@ def figures(
         err.print(f"{res.name}: {res.paths[0].with_suffix('')}.png/.pdf{extra}", highlight=False)
 
 
+def export_study(
+    study_dir: Annotated[Path, Arg(help="a study directory written by graindrag sweep")],
+    out: Annotated[Path, Opt(help="record folder, e.g. docs/reproduction/paper-speed-full")],
+    coarsen: Annotated[int, Opt(help="average the flow fields over N x N cells")] = 1,
+) -> None:
+    """Write a study's compact record (runs.csv, averaged.nc) for committing; report and
+    figures work from that folder alone."""
+    from .record import export_study as export
+    from .record import summary_line
+
+    if not study_dir.is_dir():
+        _fail(ValueError(f"{study_dir} is not a directory"))
+    try:
+        result = export(study_dir, out, coarsen=coarsen)
+    except (ValueError, OSError) as exc:
+        _fail(exc)
+    _console().print(summary_line(result), highlight=False, soft_wrap=True)
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``sweep``, ``report`` and ``figures`` to the ``graindrag`` app."""
+    """Add ``sweep``, ``report``, ``figures`` and ``export-study`` to the ``graindrag`` app."""
     app.command("sweep")(sweep)
     app.command("report")(report)
     app.command("figures")(figures)
+    app.command("export-study")(export_study)

@@ -29,7 +29,7 @@ from matplotlib.figure import Figure
 
 from ..io import read_result
 from ..plotting import CM, INTRUDER_COLOR, draw_snapshot, outline_patch, save
-from .analysis import average, combine, fit_drag_depth, fit_drag_speed, fit_lift_speed
+from .analysis import average, fit_drag_depth, fit_drag_speed, fit_lift_speed, load_study
 
 __all__ = ["FIGURES", "Context", "FigureResult", "Skip", "draw_all", "draw_figure"]
 
@@ -66,12 +66,14 @@ class FigureResult:
 
 @dataclass
 class Context:
-    """What every figure builder reads: the combined and averaged study, the x-axis choice."""
+    """What every figure builder reads: the combined and averaged study, the x-axis choice;
+    ``runs_used`` collects the run files the figures read (the compact record keeps them)."""
 
     ds: xr.Dataset
     avg: xr.Dataset
     vs: str
     notes: list[str] = field(default_factory=list)
+    runs_used: list[str] = field(default_factory=list)
 
     # ---------------------------------------------------------------- selection
     def shapes(self, wanted: Sequence[str]) -> list[str]:
@@ -647,12 +649,27 @@ def fig22(ctx: Context) -> Figure:
 
 
 # --------------------------------------------------------------------------- fields, runs
+def _open_run(ctx: Context, path: str) -> xr.Dataset | None:
+    """A run's result file, or in a compact record the extract of it kept there (None when
+    the record kept none)."""
+    record = ctx.ds.attrs.get("compact_record")
+    if record:
+        from .record import read_extract
+
+        return read_extract(record, path)
+    return read_result(path)
+
+
 def _run_dataset(ctx: Context, shape: str, speed: float, depth: float) -> xr.Dataset:
     """The result file of the first seed present at (shape, speed, depth), fully loaded."""
     files = ctx.ds["run_file"].sel(shape=shape, speed=speed, depth=depth).values
     for path in files:
         if path:
-            return read_result(path)
+            run = _open_run(ctx, str(path))
+            if run is None:
+                raise Skip(f"the compact record keeps no extract of {Path(path).name}")
+            ctx.runs_used.append(str(path))
+            return run
     raise Skip(f"no run of {shape} at {ctx.speed_label(speed)}, {_depth_label(depth)}")
 
 
@@ -821,7 +838,8 @@ def draw_all(
 
     ``vs`` is ``"v"`` (speed in cm/s) or ``"fr"`` (Froude number); ``only`` names a subset
     (``["fig03", "fig17"]``); ``keep`` keeps the Figure objects in the results (for tests);
-    ``data`` is the study's :func:`~.analysis.combine` dataset when already at hand.
+    ``data`` is the study's :func:`~.analysis.combine` dataset when already at hand;
+    ``study_dir`` may be a compact record (:mod:`graindrag.study.record`).
     """
     if vs not in ("v", "fr"):
         raise ValueError(f"vs must be 'v' or 'fr', got {vs!r}")
@@ -829,8 +847,8 @@ def draw_all(
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise ValueError(f"unknown figures {unknown}; choose from fig02 ... fig25")
-    ds = data if data is not None else combine(study_dir, fields=True)
-    ctx = Context(ds=ds, avg=average(ds), vs=vs)
+    ds, avg = (data, average(data)) if data is not None else load_study(study_dir, fields=True)
+    ctx = Context(ds=ds, avg=avg, vs=vs)
     target = Path(out) if out is not None else Path(study_dir) / "figures"
     suffix = "" if vs == "v" else "_fr"
     results = []
