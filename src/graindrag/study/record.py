@@ -118,7 +118,7 @@ def _coarsened(avg: xr.Dataset, coarsen: int) -> xr.Dataset:
         return avg
     fields = [n for n in FIELDS if n in avg]
     window = {"field_y": coarsen, "field_x": coarsen}
-    coarse = avg[fields].coarsen(window, boundary="trim").mean(skipna=True)
+    coarse = avg[fields].coarsen(window, boundary="trim").mean()  # NaN cells skipped
     rest = avg.drop_vars([*fields, "field_x", "field_y"])
     out = xr.merge([rest, coarse], combine_attrs="override")
     out.attrs = dict(avg.attrs, field_coarsen=coarsen)

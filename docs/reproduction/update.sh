@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Refresh the committed full-scale record while the studies grow: export each study's compact
+# record (runs.csv, averaged.nc) into docs/reproduction/<study>-full/ and redraw its figures
+# from that record alone (fig02 ... fig25 and the Froude versions *_fr, PNG only). Nothing else:
+# no runs are started, nothing is committed.
+#
+#   docs/reproduction/update.sh [SPEED_STUDY_DIR [DEPTH_STUDY_DIR]]
+#
+# Defaults: $GRAINDRAG_STUDIES/paper-speed and $GRAINDRAG_STUDIES/paper-depth
+# (GRAINDRAG_STUDIES defaults to graindrag-studies, where `graindrag sweep` puts them).
+# A study directory that does not exist yet is skipped. GRAINDRAG_CMD overrides the command
+# (default: graindrag). Extra export options (e.g. --coarsen 2) via GRAINDRAG_EXPORT_OPTS.
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+studies="${GRAINDRAG_STUDIES:-graindrag-studies}"
+speed="${1:-$studies/paper-speed}"
+depth="${2:-$studies/paper-depth}"
+read -r -a cmd <<< "${GRAINDRAG_CMD:-graindrag}"
+read -r -a opts <<< "${GRAINDRAG_EXPORT_OPTS:-}"
+
+for pair in "paper-speed-full=$speed" "paper-depth-full=$depth"; do
+    name="${pair%%=*}"
+    study="${pair#*=}"
+    if [[ ! -d "$study/runs" ]]; then
+        echo "$name: skipped, no runs in $study" >&2
+        continue
+    fi
+    out="$here/$name"
+    "${cmd[@]}" export-study "$study" --out "$out" "${opts[@]}"
+    "${cmd[@]}" figures "$out" --out "$out"
+    "${cmd[@]}" figures "$out" --vs fr --out "$out"
+    rm -f "$out"/fig*.pdf  # PNGs are committed; the PDFs of snapshots run to megabytes
+done

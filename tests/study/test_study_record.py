@@ -1,0 +1,199 @@
+"""The compact record (runs.csv + averaged.nc): exported from the tiny grid study, the run files
+deleted, ``report`` and ``figures`` give the same numbers and drawings as from the full study;
+a study mixing numerical settings is refused with the mix listed."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import warnings
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from graindrag.cli import app
+from graindrag.study import analysis as an
+from graindrag.study import record as rec
+from graindrag.study.figures import FIGURES, draw_all
+
+pytest.importorskip("distributed")
+
+#: float32 storage of averaged.nc: ~6e-8 relative; fits and onsets recomputed from it agree
+#: to a few times that (well-conditioned 2-parameter fits of 2 points).
+RTOL = 2e-5
+
+
+@pytest.fixture(scope="module")
+def copied(grid_study, tmp_path_factory):
+    """A copy of the grid study (run files only: beds are not needed to read it)."""
+    base = tmp_path_factory.mktemp("record")
+    study = base / "study"
+    shutil.copytree(grid_study / "runs", study / "runs")
+    shutil.copy(grid_study / "study.json", study / "study.json")
+    (study / "beds").mkdir()
+    for path in (grid_study / "beds").glob("settle-*.json"):  # the cost table reads them
+        shutil.copy(path, study / "beds" / path.name)
+    return study
+
+
+@pytest.fixture(scope="module")
+def exported(copied):
+    """Full report tables and figures, then the record with the study deleted."""
+    full_tables = an.report_tables(copied)
+    full_figs = {r.name: r for r in draw_all(copied, keep=True, out=copied.parent / "figs-full")}
+    out = copied.parent / "paper-speed-full"
+    result = rec.export_study(copied, out)
+    assert sorted(p.name for p in out.iterdir()) == ["averaged.nc", "runs.csv"]
+    shutil.rmtree(copied)  # the record must stand alone
+    return out, result, full_tables, full_figs
+
+
+def test_runs_csv_has_the_issue_columns_and_the_run_values(exported, grid_study) -> None:
+    out, result, full, _ = exported
+    assert result["runs"] == 24 and result["extracts"] >= 1
+    df = pd.read_csv(out / "runs.csv")
+    assert tuple(df.columns) == rec.RUN_COLUMNS
+    assert len(df) == 24 and (df["far_field"] == "live").all()
+    assert list(df["shape"].unique()) == ["circle", "half_circle", "inverted_half_circle"]
+    ds = an.combine(grid_study, fields=False)
+    for _, row in df.iterrows():
+        point = ds.sel(shape=row["shape"], speed=row["speed"], depth=row["depth"], seed=row["seed"])
+        for col in ("drag_mean", "lift_sem", "contacts_bottom_mean", "wake_density", "dt"):
+            assert row[col] == pytest.approx(float(point[col]), rel=1e-9), col
+        assert row["steps"] == int(point["steps"]) and row["grains"] == int(point["grains"])
+        assert 0 < row["grains"] <= 400  # grains in the bed, at most the 400 generated
+        assert row["cpu_s"] > 0 and row["dt"] > 0
+    # the wake density is a ratio to the packed density, finite for these beds
+    assert np.all((df["wake_density"] > 0) & (df["wake_density"] < 2))
+    assert result["averaged_mb"] < 5
+
+
+def _same_table(a: pd.DataFrame, b: pd.DataFrame, name: str) -> None:
+    assert list(a.columns) == list(b.columns) and len(a) == len(b), name
+    for col in a.columns:
+        x, y = a[col].to_numpy(), b[col].to_numpy()
+        if col == "run_file":
+            assert [str(p).rsplit("/", 1)[-1] for p in x] == list(y), name
+        elif x.dtype.kind in "fi":
+            scale = np.nanmax(np.abs(x)) if np.isfinite(x).any() else 0.0
+            np.testing.assert_allclose(
+                y.astype(float), x, rtol=RTOL, atol=RTOL * scale, err_msg=f"{name}.{col}"
+            )
+        else:
+            assert list(x) == list(y), f"{name}.{col}"
+
+
+def test_report_from_the_record_alone_matches_the_full_study(exported) -> None:
+    out, _, full, _ = exported
+    compact = an.report_tables(out)
+    assert list(compact) == list(full)
+    assert math.isfinite(full["cost"]["settle_core_s_per_grain"].iloc[0])
+    for name in full:
+        _same_table(full[name], compact[name], name)
+    res = CliRunner().invoke(app, ["report", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "trail onset" in res.output and (out / "report" / "summary.csv").is_file()
+
+
+def _drawn(fig) -> list[np.ndarray]:
+    """Every array a figure draws: line data, collection offsets, colours and segments."""
+    arrays = []
+    for ax in fig.axes:
+        for a in (ax, *ax.child_axes):
+            arrays += [np.asarray(line.get_xydata(), float) for line in a.lines]
+            for c in a.collections:
+                arrays.append(np.asarray(c.get_offsets(), float))
+                if c.get_array() is not None:
+                    arrays.append(np.ma.filled(np.asarray(c.get_array(), float), np.nan))
+                if hasattr(c, "get_segments"):
+                    arrays += [np.asarray(s, float) for s in c.get_segments()]
+    return arrays
+
+
+def test_figures_from_the_record_alone_match_the_full_study(exported) -> None:
+    out, _, _, full = exported
+    compact = {r.name: r for r in draw_all(out, keep=True, out=out)}
+    assert list(compact) == list(FIGURES)
+    for name, res in full.items():
+        assert compact[name].skipped == res.skipped, name
+        if res.skipped is not None:
+            continue
+        assert compact[name].notes == res.notes, name
+        a, b = _drawn(res.figure), _drawn(compact[name].figure)
+        assert len(a) == len(b) and len(a) > 0, name
+        for x, y in zip(a, b, strict=True):
+            assert x.shape == y.shape, name
+            scale = np.nanmax(np.abs(x)) if np.isfinite(x).any() else 0.0
+            np.testing.assert_allclose(y, x, rtol=RTOL, atol=RTOL * scale, err_msg=name)
+    res = CliRunner().invoke(app, ["figures", str(out), "--vs", "fr", "--only", "fig02,fig15"])
+    assert res.exit_code == 0, res.output
+    assert (out / "figures" / "fig15_fr.png").is_file()
+
+
+def test_export_refuses_bad_input(exported, grid_study, tmp_path) -> None:
+    out, *_ = exported
+    runner = CliRunner()
+    bad = runner.invoke(
+        app, ["export-study", str(grid_study), "--out", str(tmp_path), "--coarsen", "0"]
+    )
+    assert bad.exit_code == 2 and "coarsen" in bad.output
+    same = runner.invoke(app, ["export-study", str(grid_study), "--out", str(grid_study)])
+    assert same.exit_code == 2 and "own" in same.output
+    again = runner.invoke(app, ["export-study", str(out), "--out", str(tmp_path / "x")])
+    assert again.exit_code == 2 and "compact record" in again.output
+
+
+def test_coarsened_fields_are_cell_means(grid_study, tmp_path) -> None:
+    res = CliRunner().invoke(
+        app, ["export-study", str(grid_study), "--out", str(tmp_path / "c"), "--coarsen", "2"]
+    )
+    assert res.exit_code == 0, res.output
+    _, avg = rec.read_compact(tmp_path / "c")
+    full = an.average(an.combine(grid_study))
+    rho = full["field_number_density"].isel(shape=0, speed=0, depth=0).values
+    ny, nx = (s // 2 for s in rho.shape)
+    coarse = avg["field_number_density"].isel(shape=0, speed=0, depth=0).values
+    assert coarse.shape == (ny, nx) and avg.attrs["field_coarsen"] == 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells above the surface
+        want = np.nanmean(rho[: 2 * ny, : 2 * nx].reshape(ny, 2, nx, 2), axis=(1, 3))
+    np.testing.assert_allclose(coarse, want, rtol=1e-6, equal_nan=True)
+    assert avg["field_x"].values == pytest.approx(
+        full["field_x"].values[: 2 * nx].reshape(nx, 2).mean(axis=1)
+    )
+
+
+def _set_attrs(path, **attrs) -> None:
+    """Rewrite attrs of a result file in place (None deletes one)."""
+    with h5py.File(path, "r+") as f:
+        for key, value in attrs.items():
+            if value is None:
+                if key in f.attrs:
+                    del f.attrs[key]
+            else:
+                f.attrs[key] = value
+
+
+def test_mixed_numerics_are_refused_with_the_mix_listed(grid_study, tmp_path) -> None:
+    study = tmp_path / "mixed"
+    shutil.copytree(grid_study / "runs", study / "runs")
+    files = sorted((study / "runs").glob("*.nc"))
+    # a file from before numerics.far_field existed ran live: no mix
+    _set_attrs(files[0], **{"config.numerics.far_field": None, "far_field": None})
+    ds = an.combine(study, fields=False)
+    assert ds.attrs["config.numerics.far_field"] == "live"
+    assert set(ds["far_field"].values.ravel()) == {"live"}
+    dt = float(ds.attrs["config.numerics.dt_fraction"])
+    _set_attrs(files[1], **{"config.numerics.dt_fraction": 2 * dt})
+    _set_attrs(files[2], **{"config.numerics.far_field": "frozen", "far_field": "frozen"})
+    with pytest.raises(ValueError) as err:
+        an.combine(study, fields=False)
+    text = str(err.value)
+    assert f"numerics.dt_fraction: {dt!r} (23 runs), {2 * dt!r} (1 run: {files[1].name})" in text
+    assert f"numerics.far_field: 'live' (23 runs), 'frozen' (1 run: {files[2].name})" in text
+    assert text.index("dt_fraction") < text.index("far_field")
+    res = CliRunner().invoke(app, ["report", str(study)])
+    assert res.exit_code == 2 and "dt_fraction" in res.output
