@@ -294,8 +294,7 @@ def export_study(
     out: Annotated[Path, Opt(help="record folder, e.g. docs/reproduction/paper-speed-full")],
     coarsen: Annotated[int, Opt(help="average the flow fields over N x N cells")] = 1,
 ) -> None:
-    """Write a study's compact record (runs.csv, averaged.nc) for committing; report and
-    figures work from that folder alone."""
+    """Write a study's compact record (runs.csv, averaged.nc); report and figures read it."""
     from .record import export_study as export
     from .record import summary_line
 
