@@ -59,8 +59,8 @@ Stiffness = Annotated[float, _unit("N/m^1.5")]
 Damping = Annotated[float, _unit("N*s/m^1.5")]
 LinearDamping = Annotated[float, _unit("N*s/m")]
 
-SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
-Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon"]
+SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate")
+Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate"]
 
 
 class Section(BaseModel):
@@ -144,12 +144,40 @@ class Intruder(Section):
     vertices: list[tuple[Length, Length]] | None = Field(
         None, description="polygon vertices about the reference point (m)"
     )
+    length: Length | None = Field(
+        None, gt=0.0, le=10.0, description="plate end-to-end length; default diameter"
+    )
+    thickness: Length | None = Field(
+        None, gt=0.0, le=10.0, description="plate thickness; default diameter/8"
+    )
 
     @model_validator(mode="after")
     def _shape_params(self) -> Intruder:
         if self.shape == "polygon" and not self.vertices:
             raise ValueError("intruder.vertices is required for shape 'polygon' (>= 3 points)")
+        if self.shape == "plate" and not self.plate_thickness < self.plate_length:
+            raise ValueError(
+                f"intruder.thickness={self.plate_thickness:g} m must be < intruder.length="
+                f"{self.plate_length:g} m for shape 'plate'"
+            )
         return self
+
+    @property
+    def plate_length(self) -> float:
+        """The plate's end-to-end length (default: ``diameter``)."""
+        return self.length if self.length is not None else self.diameter
+
+    @property
+    def plate_thickness(self) -> float:
+        """The plate's thickness (default: ``diameter / 8``)."""
+        return self.thickness if self.thickness is not None else 0.125 * self.diameter
+
+    @property
+    def extent(self) -> float:
+        """Diameter used by the wall checks: ``diameter``, or a longer plate's length."""
+        if self.shape == "plate":
+            return max(self.diameter, self.plate_length)
+        return self.diameter
 
 
 class Bed(Section):
@@ -188,10 +216,16 @@ class Bed(Section):
 
 
 class Drag(Section):
-    """The drag phase: constant horizontal speed at depth below the settled free surface."""
+    """The drag phase: constant speed at depth below the settled free surface.
+
+    ``direction`` gamma: the velocity is ``speed * (cos gamma, sin gamma)``, CCW from +x
+    (0: along +x, the paper's horizontal drag; -pi/2: straight down). ``depth`` is that of
+    the reference point at the start.
+    """
 
     speed: Speed = Field(1.03, gt=0.0, le=100.0)
     depth: Length = Field(0.0375, gt=0.0)
+    direction: Angle = Field(0.0, ge=-math.pi, le=math.pi, description="gamma, CCW from +x")
     travel: Length | None = Field(None, gt=0.0, description="default 270 d_small")
     start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
 
@@ -243,9 +277,12 @@ class RunConfig(Section):
         return self.drag.travel if self.drag.travel is not None else 270 * self.grains.d_small
 
     def resolved_start_x(self) -> float:
+        """drag.start_x, or 1.5 intruder diameters from the wall the motion leaves."""
         if self.drag.start_x is not None:
             return self.drag.start_x
-        return 1.5 * self.intruder.diameter
+        if math.cos(self.drag.direction) < 0.0:
+            return self.container.width - 1.5 * self.intruder.extent
+        return 1.5 * self.intruder.extent
 
     def resolved_transient(self) -> float:
         if self.measure.transient is not None:
@@ -262,18 +299,31 @@ class RunConfig(Section):
         width = self.container.width
         start = self.resolved_start_x()
         travel = self.resolved_travel()
-        half = 0.5 * self.intruder.diameter
+        half = 0.5 * self.intruder.extent
         if start - half <= 0.0:
             raise ValueError(
                 f"drag.start_x={start:g} m puts the intruder into the left wall: it must be "
                 f"> {half:g} m (half of intruder.diameter={2 * half:g} m)"
             )
-        if start + travel + half >= width:
-            auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
+        if start + half >= width:
+            raise ValueError(
+                f"drag.start_x={start:g} m puts the intruder into the right wall: it must be "
+                f"< {width - half:g} m for container.width={width:g} m"
+            )
+        step = travel * math.cos(self.drag.direction)  # == travel for direction 0
+        auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
+        if start + step + half >= width:
             raise ValueError(
                 f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
-                f"right wall: travel must be < {width - start - half:g} m for "
-                f"container.width={width:g} m and intruder.diameter={2 * half:g} m"
+                f"right wall: travel must be < {(width - start - half) / (step / travel):g} m "
+                f"for container.width={width:g} m, intruder.diameter={2 * half:g} m and "
+                f"drag.direction={self.drag.direction:g} rad"
+            )
+        if start + step - half <= 0.0:
+            raise ValueError(
+                f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
+                f"left wall: travel must be < {(start - half) / (-step / travel):g} m for "
+                f"intruder.diameter={2 * half:g} m and drag.direction={self.drag.direction:g} rad"
             )
         if self.resolved_transient() >= travel:
             raise ValueError(

@@ -27,7 +27,14 @@ from .kernels.geometry import (
     is_inside,
 )
 
-SHAPES: tuple[str, ...] = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon")
+SHAPES: tuple[str, ...] = (
+    "circle",
+    "half_circle",
+    "inverted_half_circle",
+    "ellipse",
+    "polygon",
+    "plate",
+)
 
 _JOIN_RTOL = 1e-9  # consecutive rows must meet to this fraction of the outline's size
 
@@ -389,12 +396,50 @@ def polygon(vertices: np.ndarray) -> Outline:
     return Outline(prims, "polygon", tuple(f"edge{i}" for i in range(m)))
 
 
+def plate(length: float, thickness: float, angle_of_attack: float = 0.0) -> Outline:
+    """Thin plate with ROUNDED ends (a stadium), centred on the reference point.
+
+    ``length`` is the end-to-end length l (caps included), ``thickness`` t < l; the two flat
+    faces are exact segments of length l - t joined by semicircular caps of radius t/2, and
+    the plate's axis makes the tilt ``angle_of_attack`` (beta, CCW from +x). Rounded ends keep
+    the outline smooth (no corner singularity for the contact law) and their share of the
+    outline, pi t / 2 of the perimeter, vanishes with t/l. The bounding radius is l/2.
+
+    Faces: 0 "lower" (flat, on the -n side of the axis, n = (-sin beta, cos beta)),
+    1 "end_plus" (cap at +l/2 along the axis), 2 "upper" (flat), 3 "end_minus".
+    """
+    lth = _positive("length", length)
+    t = _positive("thickness", thickness)
+    if not t < lth:
+        raise ValueError(f"thickness must be < length ({lth:g} m), got {t:g} m")
+    beta = _finite("angle_of_attack", angle_of_attack)
+    r = 0.5 * t
+    h = 0.5 * lth - r
+    c, s = math.cos(beta), math.sin(beta)
+    ux, uy = c, s
+    # segment ends are taken from the arcs' own end points so the chain closes to rounding
+    a_plus = np.array([ARC, h * ux, h * uy, r, beta - 0.5 * math.pi, math.pi, 0.0, 1.0])
+    a_minus = np.array([ARC, -h * ux, -h * uy, r, beta + 0.5 * math.pi, math.pi, 0.0, 3.0])
+    p0, p1 = _row_ends(a_plus)
+    q0, q1 = _row_ends(a_minus)
+    prims = np.array(
+        [
+            [SEGMENT, q1[0], q1[1], p0[0], p0[1], 0.0, 0.0, 0.0],
+            a_plus,
+            [SEGMENT, p1[0], p1[1], q0[0], q0[1], 0.0, 0.0, 2.0],
+            a_minus,
+        ]
+    )
+    return Outline(prims, "plate", ("lower", "end_plus", "upper", "end_minus"))
+
+
 _BUILDERS: dict[str, Callable[..., Outline]] = {
     "circle": circle,
     "half_circle": half_circle,
     "inverted_half_circle": inverted_half_circle,
     "ellipse": ellipse,
     "polygon": polygon,
+    "plate": plate,
 }
 
 
