@@ -1,9 +1,12 @@
 """One drag run, end to end: bed -> intruder placement -> drag -> measurements -> result file.
 
-The intruder starts at ``x = drag.start_x`` (default 1.5 d_I) and ``y = surface - depth``
-(see :mod:`graindrag.bed` for the surface and the insertion procedure), then moves at the
-constant speed ``drag.speed`` along +x, without rotating, for ``drag.travel`` (default
-270 d_small). Time averages exclude the first ``measure.transient`` of travel and carry a
+The intruder starts at ``x = drag.start_x`` (default 1.5 d_I from the wall it leaves) and
+``y = surface - depth`` (see :mod:`graindrag.bed` for the surface and the insertion
+procedure), then moves at the constant speed ``drag.speed`` in the direction
+``drag.direction`` (default +x), without rotating, for ``drag.travel`` (default
+270 d_small). Drag is the force component opposite to the velocity, lift the component along
+the velocity turned by +90 deg (for the default +x motion: the vertical force, up > 0); see
+:func:`motion_axes`. Time averages exclude the first ``measure.transient`` of travel and carry a
 standard error from block averaging (``measure.block_count`` blocks).
 """
 
@@ -27,9 +30,11 @@ from . import __version__
 from .analysis.blocking import block_mean_sem
 from .bed import (
     SETTLE_CHECKPOINT_WALL,
+    BedError,
     SettledBed,
     carve,
     check_depth,
+    depth_limits,
     free_surface_height,
     settled_bed,
     surface_upper_bound,
@@ -57,7 +62,63 @@ def outline_from_config(cfg: RunConfig) -> Outline:
         return make_outline(
             "ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack
         )
+    if it.shape == "plate":
+        return make_outline(
+            "plate",
+            length=it.plate_length,
+            thickness=it.plate_thickness,
+            angle_of_attack=it.angle_of_attack,
+        )
     return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
+
+
+def motion_axes(cfg: RunConfig) -> tuple[float, float, float, float]:
+    """``(ex, ey, lx, ly)``: the unit velocity (cos g, sin g) and the lift axis (-sin g, cos g).
+
+    The one place that turns ``drag.direction`` g into vectors: the intruder moves with
+    ``speed * e``; drag = -F . e, lift = F . l. For g = 0, e = (1, 0) and l = (0, 1) exactly.
+    """
+    g = cfg.drag.direction
+    c, s = math.cos(g), math.sin(g)
+    return c, s, -s, c
+
+
+def check_path_depth(cfg: RunConfig, outline: Outline, surface: float) -> None:
+    """Refuse a path whose END leaves the bed: the depth there must be in the start's range."""
+    if cfg.drag.direction == 0.0:
+        return
+    lo, hi = depth_limits(cfg, outline, surface)
+    end = cfg.drag.depth - cfg.resolved_travel() * math.sin(cfg.drag.direction)
+    if not lo < end <= hi:
+        raise BedError(
+            f"drag.travel={cfg.resolved_travel():g} m in drag.direction="
+            f"{cfg.drag.direction:g} rad from drag.depth={cfg.drag.depth:g} m ends at depth "
+            f"{end:.4g} m, outside ({lo:g}, {hi:.4g}] m: the intruder would leave the bed "
+            "(shorten drag.travel, or change the depth)"
+        )
+
+
+def project_forces(ds: xr.Dataset, cfg: RunConfig) -> xr.Dataset:
+    """Turn the recorder's (-F_x, F_y) variables into (drag, lift) along the motion axes.
+
+    The recorder stores drag = -F_x and lift = F_y, which are the drag and lift of the
+    default +x motion; any other direction gets them rotated here (and its displacement
+    measured along the path). Direction 0 returns ``ds`` untouched (bitwise).
+    """
+    if cfg.drag.direction == 0.0:
+        return ds
+    ex, ey, lx, ly = motion_axes(cfg)
+    pairs = [("drag", "lift"), ("drag_top", "lift_top"), ("drag_bottom", "lift_bottom")]
+    pairs += [("face_drag", "face_lift"), ("profile_drag", "profile_lift")]
+    for d_name, l_name in pairs:
+        fx, fy = -ds[d_name].values, ds[l_name].values
+        ds[d_name].values = -(fx * ex + fy * ey)
+        ds[l_name].values = fx * lx + fy * ly
+    ds["drag"].attrs["long_name"] = "drag (force opposite to V)"
+    ds["lift"].attrs["long_name"] = "lift (force along V turned by +90 deg)"
+    # the prescribed velocity is constant, so the path length is speed * time
+    ds["displacement"].values = cfg.drag.speed * ds["time"].values
+    return ds
 
 
 def drag_dt(cfg: RunConfig) -> float:
@@ -121,6 +182,7 @@ class DragExperiment:
         self.outline = outline_from_config(cfg)
         self.dt = drag_dt(cfg)
         check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
+        check_path_depth(cfg, self.outline, surface_upper_bound(cfg))
 
     # ------------------------------------------------------------------ phases
     def prepare(
@@ -142,6 +204,7 @@ class DragExperiment:
         )
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height)
+            check_path_depth(cfg, self.outline, base.surface_height)
             state = carve(base.state, self.outline, x0, iy)
             bed = base
         else:
@@ -258,7 +321,8 @@ class DragExperiment:
                 settle_wall = min(checkpoint_wall, SETTLE_CHECKPOINT_WALL)
             sim, bed, surface = self.prepare(settle_wall)
             sim.take_intruder_sums()  # discard what the relaxation accumulated
-            sim.set_intruder_velocity(cfg.drag.speed, 0.0)
+            ex, ey, _, _ = motion_axes(cfg)
+            sim.set_intruder_velocity(cfg.drag.speed * ex, cfg.drag.speed * ey)
             plan = self.plan(sim, bed, surface)
             recorders = self.recorders(plan)
         every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
@@ -292,6 +356,7 @@ class DragExperiment:
         """The result dataset from the recorders (see the result schema in the README)."""
         forces, flow, snaps = recorders["forces"], recorders["flow"], recorders["snaps"]
         ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override")
+        ds = project_forces(ds, self.cfg)
         ds.attrs = {"field_samples": flow.samples}
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
@@ -315,6 +380,7 @@ class DragExperiment:
             shape=cfg.intruder.shape,
             speed=cfg.drag.speed,
             depth=cfg.drag.depth,
+            direction=cfg.drag.direction,
             depth_measured=float(surface - iy),
             surface_height=float(surface),
             intruder_y=float(iy),
@@ -431,6 +497,7 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "shape",
         "speed",
         "depth",
+        "direction",
         "depth_measured",
         "surface_height",
         "intruder_y",
