@@ -211,7 +211,7 @@ Opt = typer.Option
 @app.command()
 def run(
     shape: Annotated[
-        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon")
+        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon, plate")
     ] = None,
     speed: Annotated[str | None, Opt(help='drag speed, e.g. "103 cm/s" (SI if no unit)')] = None,
     depth: Annotated[
@@ -374,6 +374,16 @@ def _register_study_commands() -> None:
 
 
 _register_study_commands()
+
+
+def _register_rft_commands() -> None:
+    """The ``rft`` group (calibrate, predict) lives in :mod:`graindrag.rft.cli`."""
+    from .rft.cli import register
+
+    register(app)
+
+
+_register_rft_commands()
 
 
 def main() -> None:  # pragma: no cover - console entry

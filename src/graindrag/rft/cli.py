@@ -1,0 +1,162 @@
+"""``graindrag rft calibrate`` and ``graindrag rft predict``: :func:`register` adds them.
+
+Like :mod:`graindrag.study.cli`, only typer and the standard library load at import time.
+Exit codes: 0 success; 1 some calibration runs failed; 2 bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+Opt = typer.Option
+rft_app = typer.Typer(
+    no_args_is_help=True, help="Resistive force theory: calibrate from plate drags, predict."
+)
+
+
+def _fail(exc: Exception) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+
+    Console(stderr=True).print(
+        f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True
+    )
+    raise typer.Exit(2)
+
+
+@rft_app.command("calibrate")
+def calibrate_cmd(
+    out: Annotated[Path, Opt(help="calibration file (NetCDF); runs go to OUT's stem + .d/")],
+    scale: Annotated[str, Opt(help="smoke, quick or full (see graindrag.rft.calibrate)")] = (
+        "quick"
+    ),
+    workers: Annotated[int | None, Opt(help="Dask worker processes (default 1)")] = 1,
+    scheduler: Annotated[str | None, Opt(help="address of an existing Dask scheduler")] = None,
+    runs: Annotated[Path | None, Opt(help="directory of the runs (default OUT.d)")] = None,
+    reduce_only: Annotated[
+        bool, Opt("--reduce-only", help="only reduce the runs already in the directory")
+    ] = False,
+    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
+) -> None:
+    """Run the plate grid (resumable, on Dask) and write alpha tables and fitted coefficients."""
+    from .calibrate import calibrate, grid_for
+
+    try:
+        grid = grid_for(scale)
+    except ValueError as exc:
+        _fail(exc)
+    if workers is not None and workers < 1:
+        _fail(ValueError(f"--workers must be >= 1, got {workers}"))
+    folder = runs if runs is not None else out.with_name(out.name + ".d")
+    ds = calibrate(
+        folder, scale, grid=grid, workers=workers, scheduler=scheduler, run=not reduce_only
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(out)
+    summary = {
+        "out": str(out),
+        "runs": str(folder),
+        "cells_filled": _filled(ds),
+        "zeta": _num(ds["zeta"]),
+        "correlation": _num(ds["correlation"]),
+        "dynamic_coefficient": _num(ds["dynamic_coefficient"]),
+        "bulk_density": _num(ds["bulk_density"]),
+        "runs_failed": int(ds.attrs.get("runs_failed", 0)),
+    }
+    if json_:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v}")
+    if summary["runs_failed"]:
+        raise typer.Exit(1)
+
+
+def _filled(ds: Any) -> int:
+    import numpy
+
+    return int(numpy.isfinite(ds["alpha_x"].values).sum())
+
+
+def _num(var: Any) -> float | None:
+    v = float(var.values)
+    return v if math.isfinite(v) else None
+
+
+@rft_app.command("predict")
+def predict_cmd(
+    shape: Annotated[str | None, Opt(help="circle, half_circle, ..., polygon, plate")] = None,
+    depth: Annotated[str | None, Opt(help='depth of the reference point, e.g. "3.75 cm"')] = None,
+    speed: Annotated[str | None, Opt(help='speed, e.g. "103 cm/s"')] = None,
+    angle: Annotated[
+        str | None, Opt(help="intruder.angle_of_attack (ellipse axis, plate tilt)")
+    ] = (None),
+    direction: Annotated[str | None, Opt(help="drag.direction gamma (CCW from +x)")] = None,
+    rft: Annotated[Path | None, Opt("--rft", help="calibration file of rft calibrate")] = None,
+    generic: Annotated[
+        float | None, Opt(help="use the generic coefficients times ZETA (N/m^2) instead")
+    ] = None,
+    config: Annotated[Path | None, Opt(help="TOML file with the names of graindrag run")] = None,
+    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    bins: Annotated[int, Opt(help="phi bins of the profile")] = 36,
+    json_: Annotated[bool, Opt("--json", help="print one JSON line")] = False,
+) -> None:
+    """RFT drag and lift (N, SI) of any shape, with the profile against phi."""
+    from ..cli import InputError, build_config, load_toml, parse_sets
+    from ..experiment import motion_axes, outline_from_config
+    from .integrate import generic_table, predict
+
+    try:
+        if (rft is None) == (generic is None):
+            raise InputError("give exactly one of --rft FILE or --generic ZETA")
+        flat: dict[str, Any] = load_toml(config) if config else {}
+        given = {"shape": shape, "depth": depth, "speed": speed,
+                 "intruder.angle_of_attack": angle, "drag.direction": direction}  # fmt: skip
+        flat.update({k: v for k, v in given.items() if v is not None})
+        flat.update(parse_sets(set_))
+        cfg = build_config(flat, str(config) if config else "the command line")
+        if generic is not None:
+            table = generic_table(generic)
+        else:
+            import xarray as xr
+
+            if not rft.is_file():
+                raise InputError(f"--rft {rft}: no such file")
+            table = xr.load_dataset(rft)
+        outline = outline_from_config(cfg)
+        ex, ey, _, _ = motion_axes(cfg)
+        v = cfg.drag.speed
+        res = predict(outline, cfg.drag.depth, (v * ex, v * ey), table, bins=bins)
+    except (InputError, ValueError, KeyError) as exc:
+        _fail(exc)
+    keys = ("drag", "lift", "drag_static", "drag_dynamic", "lift_static", "lift_dynamic")
+    summary: dict[str, Any] = {k: float(res[k]) for k in keys}
+    summary.update(
+        shape=cfg.intruder.shape,
+        depth=cfg.drag.depth,
+        speed=v,
+        direction=cfg.drag.direction,
+        elements_active=res.attrs["elements_active"],
+        profile={
+            "phi": res["phi"].values.tolist(),
+            "drag": res["profile_drag"].values.tolist(),
+            "lift": res["profile_lift"].values.tolist(),
+        },
+    )
+    if json_:
+        print(json.dumps(summary))
+        return
+    for k in (*keys, "elements_active"):
+        val = summary[k]
+        print(f"{k}: {val:.6g}" if isinstance(val, float) else f"{k}: {val}", file=sys.stdout)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``rft`` command group to the main app."""
+    app.add_typer(rft_app, name="rft")

@@ -1,0 +1,213 @@
+"""RFT prediction: the sum of alpha |z| ds (+ dynamic term) over leading, submerged elements.
+
+The elements come from the outline's own primitive rows (:mod:`graindrag.kernels.geometry`
+layout: segments, arcs, ellipses), cut into pieces of (nearly) equal arc length; each element
+carries its midpoint, exact outward normal and length. Nothing here redefines a shape.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..intruder import Outline
+from ..kernels.geometry import ARC, COL_KIND, SEGMENT, TWO_PI
+from .model import NAMES, alpha_xy, coefficient_vector
+
+#: Default element length: the outline's bounding circle cut into this many pieces.
+ELEMENTS_PER_TURN = 720
+
+
+def elements(outline: Outline, ds: float | None = None) -> dict[str, np.ndarray]:
+    """Midpoints ``x, y``, outward normals ``nx, ny``, lengths ``ds`` and ``face`` ids.
+
+    ``ds`` is the target element length (default: 2 pi R / 720 for bounding radius R); each
+    primitive gets ``ceil(length / ds)`` equal pieces (ellipses: equal in arc length).
+    """
+    target = ds if ds is not None else TWO_PI * outline.bounding_radius / ELEMENTS_PER_TURN
+    if not target > 0.0:
+        raise ValueError(f"ds must be > 0 m, got {ds!r}")
+    parts: list[tuple[np.ndarray, ...]] = []
+    for row in outline.prims:
+        kind = int(row[COL_KIND])
+        if kind == SEGMENT:
+            x0, y0, x1, y1 = row[1:5]
+            length = math.hypot(x1 - x0, y1 - y0)
+            n = max(1, math.ceil(length / target))
+            f = (np.arange(n) + 0.5) / n
+            x, y = x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+            nx = np.full(n, (y1 - y0) / length)
+            ny = np.full(n, -(x1 - x0) / length)
+            w = np.full(n, length / n)
+        elif kind == ARC:
+            cx, cy, r, t0, span = row[1:6]
+            n = max(1, math.ceil(r * span / target))
+            t = t0 + span * (np.arange(n) + 0.5) / n
+            nx, ny = np.cos(t), np.sin(t)
+            x, y = cx + r * nx, cy + r * ny
+            w = np.full(n, r * span / n)
+        else:
+            x, y, nx, ny, w = _ellipse_elements(row, target)
+        parts.append((x, y, nx, ny, w, np.full(x.size, int(row[7]))))
+    cols = [np.concatenate([p[i] for p in parts]) for i in range(6)]
+    return dict(zip(("x", "y", "nx", "ny", "ds", "face"), cols, strict=True))
+
+
+def _ellipse_elements(row: np.ndarray, target: float) -> tuple[np.ndarray, ...]:
+    """Equal-arc-length pieces of an ELLIPSE row (arc length by a fine trapezoid sum)."""
+    cx, cy, a, b, ang = row[1:6]
+    c, s = math.cos(ang), math.sin(ang)
+    fine = 200_000
+    t = np.linspace(0.0, TWO_PI, fine + 1)
+    speed = np.hypot(a * np.sin(t), b * np.cos(t))
+    arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * (t[1] - t[0]))])
+    total = arc[-1]
+    n = max(1, math.ceil(total / target))
+    edges = np.interp(np.linspace(0.0, total, n + 1), arc, t)
+    mids = np.interp(total * (np.arange(n) + 0.5) / n, arc, t)
+    w = np.diff(np.interp(edges, t, arc))
+    u, v = a * np.cos(mids), b * np.sin(mids)
+    gx, gy = b * np.cos(mids), a * np.sin(mids)  # outward normal in the ellipse's own axes
+    norm = np.hypot(gx, gy)
+    gx, gy = gx / norm, gy / norm
+    x, y = cx + c * u - s * v, cy + s * u + c * v
+    return x, y, c * gx - s * gy, s * gx + c * gy, w
+
+
+def _velocity(velocity: Any) -> tuple[float, float]:
+    """A speed along +x, or a (vx, vy) pair, as floats (m/s)."""
+    v = np.atleast_1d(np.asarray(velocity, dtype=float))
+    if v.size == 1:
+        v = np.array([v[0], 0.0])
+    if v.size != 2 or not np.all(np.isfinite(v)) or not np.hypot(*v) > 0.0:
+        raise ValueError(f"velocity must be a speed > 0 m/s or a nonzero (vx, vy), got {velocity}")
+    return float(v[0]), float(v[1])
+
+
+def table_parts(table: xr.Dataset | dict[str, float]) -> tuple[np.ndarray, float, float]:
+    """(coef (18,), dynamic coefficient lambda, bulk density rho) of an RFT table.
+
+    A dict is a plain coefficient mapping (no dynamic term); a Dataset is what
+    :func:`graindrag.rft.calibrate` or :func:`graindrag.rft.generic_table` returns.
+    """
+    if isinstance(table, dict):
+        return coefficient_vector(table), 0.0, 0.0
+    coef = table["coef"].sel(name=list(NAMES)).values.astype(float)
+    lam = float(table["dynamic_coefficient"].values) if "dynamic_coefficient" in table else 0.0
+    rho = float(table["bulk_density"].values) if "bulk_density" in table else 0.0
+    if not math.isfinite(lam):
+        lam = 0.0
+    return coef, lam, rho
+
+
+def generic_table(zeta: float, dynamic: float = 0.0, bulk_density: float = 0.0) -> xr.Dataset:
+    """An RFT table of Li et al.'s generic coefficients scaled by ``zeta`` (N/m^2)."""
+    if not (math.isfinite(zeta) and zeta > 0.0):
+        raise ValueError(f"zeta must be a finite number > 0 N/m^2, got {zeta!r}")
+    from .model import GENERIC
+
+    coef = coefficient_vector({k: zeta * v for k, v in GENERIC.items()})
+    return xr.Dataset(
+        {
+            "coef": ("name", coef, {"units": "N/m^2"}),
+            "dynamic_coefficient": ((), float(dynamic), {"units": "1"}),
+            "bulk_density": ((), float(bulk_density), {"units": "kg/m^2"}),
+        },
+        coords={"name": list(NAMES)},
+        attrs={"source": f"generic coefficients (Li et al. 2013) x zeta = {zeta:g} N/m^2"},
+    )
+
+
+def predict(
+    outline: Outline,
+    depth: float,
+    velocity: Any,
+    table: xr.Dataset | dict[str, float],
+    *,
+    bins: int = 36,
+    ds: float | None = None,
+) -> xr.Dataset:
+    """RFT force on ``outline`` with its reference point ``depth`` below the free surface.
+
+    ``velocity``: a speed (along +x) or ``(vx, vy)``. Element e (midpoint y_e in the body
+    frame, outward normal n_e) counts if it leads (n_e . v > 0) and is submerged
+    (|z_e| = depth - y_e > 0); it feels ``alpha(beta_e, gamma) |z_e| ds_e`` (static) plus
+    ``-lambda rho (v . n_e)^2 n_e ds_e`` (dynamic, rho the bed's bulk density in kg/m^2).
+    Drag = -F . e_v, lift = F . (e_v turned by +90 deg), as in the DEM results. The profile
+    ``profile_drag/lift`` sums elements in bins of phi = atan2(y_e, x_e) over [-pi, pi), the
+    DEM's R(phi) and L(phi) bins.
+    """
+    if not math.isfinite(depth):
+        raise ValueError(f"depth must be a finite number (m), got {depth!r}")
+    if not 2 <= int(bins) <= 3600:
+        raise ValueError(f"bins must be in [2, 3600], got {bins}")
+    vx, vy = _velocity(velocity)
+    speed = math.hypot(vx, vy)
+    ex, ey = vx / speed, vy / speed
+    lx, ly = -ey, ex
+    gamma = math.atan2(vy, vx)
+    coef, lam, rho = table_parts(table)
+    el = elements(outline, ds)
+    z = depth - el["y"]
+    vn = el["nx"] * ex + el["ny"] * ey
+    active = (vn > 0.0) & (z > 0.0)
+    beta = np.arctan2(el["nx"], -el["ny"])  # tangent (-n_y, n_x) of the CCW outline
+    a = alpha_xy(coef, beta, np.full(beta.shape, gamma))
+    w = np.where(active, el["ds"], 0.0)
+    fs = a * (np.where(active, z, 0.0) * w)[:, None]
+    dyn = lam * rho * (speed * vn) ** 2 * w
+    fd = -dyn[:, None] * np.column_stack([el["nx"], el["ny"]])
+    phi = np.arctan2(el["y"], el["x"])
+    edges = np.linspace(-math.pi, math.pi, int(bins) + 1)
+    idx = np.clip(np.searchsorted(edges, phi, side="right") - 1, 0, int(bins) - 1)
+
+    def drag_of(f: np.ndarray) -> np.ndarray:
+        return -(f[..., 0] * ex + f[..., 1] * ey)
+
+    def lift_of(f: np.ndarray) -> np.ndarray:
+        return f[..., 0] * lx + f[..., 1] * ly
+
+    total = fs + fd
+    prof_d = np.bincount(idx, weights=drag_of(total), minlength=int(bins))
+    prof_l = np.bincount(idx, weights=lift_of(total), minlength=int(bins))
+    force = {"units": "N"}
+    scalar = {
+        "drag": drag_of(total.sum(0)),
+        "lift": lift_of(total.sum(0)),
+        "drag_static": drag_of(fs.sum(0)),
+        "drag_dynamic": drag_of(fd.sum(0)),
+        "lift_static": lift_of(fs.sum(0)),
+        "lift_dynamic": lift_of(fd.sum(0)),
+    }
+    data: dict[str, Any] = {k: ((), float(v) + 0.0, force) for k, v in scalar.items()}
+    data.update(
+        element_x=("element", el["x"], {"units": "m"}),
+        element_y=("element", el["y"], {"units": "m"}),
+        element_ds=("element", el["ds"], {"units": "m"}),
+        element_depth=("element", z, {"units": "m", "long_name": "|z| below the surface"}),
+        element_beta=("element", beta, {"units": "rad"}),
+        element_phi=("element", phi, {"units": "rad"}),
+        element_active=("element", active.astype(np.int8), {"units": "1"}),
+        element_drag=("element", drag_of(total), force),
+        element_lift=("element", lift_of(total), force),
+        profile_drag=("phi", prof_d, force),
+        profile_lift=("phi", prof_l, force),
+    )
+    ds_out = xr.Dataset(
+        data,
+        coords={"phi": ("phi", 0.5 * (edges[1:] + edges[:-1]), {"units": "rad"})},
+        attrs={
+            "depth": float(depth),
+            "speed": speed,
+            "direction": gamma,
+            "elements_active": int(active.sum()),
+            "elements": int(active.size),
+            "dynamic_coefficient": lam,
+            "bulk_density": rho,
+        },
+    )
+    ds_out["phi"].attrs["edges"] = edges
+    return ds_out
