@@ -92,8 +92,21 @@ def test_too_few_cells_is_a_clear_error() -> None:
 def test_cli_predict_generic_json() -> None:
     res = CliRunner().invoke(
         app,
-        ["rft", "predict", "--shape", "ellipse", "--angle", "20 deg", "--depth", "5 cm",
-         "--speed", "0.5 m/s", "--generic", "1000", "--json"],  # fmt: skip
+        [
+            "rft",
+            "predict",
+            "--shape",
+            "ellipse",
+            "--angle",
+            "20 deg",
+            "--depth",
+            "5 cm",
+            "--speed",
+            "0.5 m/s",
+            "--generic",
+            "1000",
+            "--json",
+        ],  # fmt: skip
     )
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
@@ -108,7 +121,5 @@ def test_cli_predict_generic_json() -> None:
 def test_cli_predict_bad_input() -> None:
     res = CliRunner().invoke(app, ["rft", "predict", "--shape", "circle", "--json"])
     assert res.exit_code == 2 and "--rft" in res.output
-    res = CliRunner().invoke(
-        app, ["rft", "predict", "--shape", "blob", "--generic", "1", "--json"]
-    )
+    res = CliRunner().invoke(app, ["rft", "predict", "--shape", "blob", "--generic", "1", "--json"])
     assert res.exit_code == 2 and "shape" in res.output

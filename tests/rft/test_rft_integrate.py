@@ -89,8 +89,14 @@ def test_only_submerged_elements_count() -> None:
 
 @pytest.mark.parametrize(
     "outline",
-    [circle(0.02), half_circle(0.02), inverted_half_circle(0.02), ellipse(0.02, 0.01, 0.0),
-     ellipse(0.02, 0.01, math.pi / 2), plate(0.02, 0.003, 0.0)],  # fmt: skip
+    [
+        circle(0.02),
+        half_circle(0.02),
+        inverted_half_circle(0.02),
+        ellipse(0.02, 0.01, 0.0),
+        ellipse(0.02, 0.01, math.pi / 2),
+        plate(0.02, 0.003, 0.0),
+    ],  # fmt: skip
 )
 def test_left_right_symmetric_shapes_moving_vertically_have_no_lateral_force(outline) -> None:
     # the generic alpha respects the mirror x -> -x; a mirror-symmetric shape moving straight
