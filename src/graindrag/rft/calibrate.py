@@ -172,34 +172,34 @@ def studies(grid: Grid) -> list[tuple[str, Any]]:
     return out
 
 
-def run_grid(
-    grid: Grid,
+def run_studies(
+    cells: list[tuple[str, Any]],
     out: Path,
     *,
     workers: int | None = 1,
     scheduler: str | None = None,
     report: Any = None,
 ) -> dict[str, int]:
-    """Run (or resume) every cell of ``grid`` into ``out``; returns run counts."""
+    """Sweep every (name, StudySpec) into ``out/cells/<name>`` on ONE Dask client (beds shared
+    in ``out/beds``); a cell is resumed like any study. Returns run counts."""
     from ..study.sweep import _open_client, sweep
 
     out = Path(out).resolve()
     (out / "cells").mkdir(parents=True, exist_ok=True)
-    (out / "grid.json").write_text(json.dumps(asdict(grid), indent=1) + "\n")
-    cells = studies(grid)
     for _, spec in cells:
         spec.check()  # every config is valid before any work starts
     client, cluster = _open_client(workers, scheduler)
     counts = {"runs_total": 0, "runs_done_now": 0, "runs_skipped": 0, "runs_failed": 0}
     try:
-        n_threads = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
 
         def one(item: tuple[str, Any]):
             name, spec = item
             return sweep(spec, out / "cells" / name, client=client, cache=out / "beds",
                          report=report)  # fmt: skip
 
-        with ThreadPoolExecutor(max_workers=2 * n_threads) as pool:
+        # a cell has few runs: sweep several cells at once so every worker stays busy
+        with ThreadPoolExecutor(max_workers=2 * n_workers) as pool:
             for s in pool.map(one, cells):
                 counts["runs_total"] += s.runs_total
                 counts["runs_done_now"] += s.runs_done_now
@@ -210,6 +210,14 @@ def run_grid(
         if cluster is not None:
             cluster.close()
     return counts
+
+
+def run_grid(grid: Grid, out: Path, **kwargs: Any) -> dict[str, int]:
+    """Run (or resume) every cell of ``grid`` into ``out``; returns run counts."""
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "grid.json").write_text(json.dumps(asdict(grid), indent=1) + "\n")
+    return run_studies(studies(grid), out, **kwargs)
 
 
 # --------------------------------------------------------------------------- reduction
