@@ -157,6 +157,35 @@ def predict_cmd(
         print(f"{k}: {val:.6g}" if isinstance(val, float) else f"{k}: {val}", file=sys.stdout)
 
 
+@rft_app.command("validate")
+def validate_cmd(
+    rft: Annotated[Path, Opt("--rft", help="calibration file of rft calibrate")],
+    out: Annotated[Path, Opt(help="validation file (NetCDF); a Markdown table goes beside it")],
+    runs: Annotated[Path | None, Opt(help="directory of the runs (default: the calibration's)")] = (
+        None
+    ),
+    workers: Annotated[int | None, Opt(help="Dask worker processes (default 1)")] = 1,
+    reduce_only: Annotated[
+        bool, Opt("--reduce-only", help="only compare the runs already in the directory")
+    ] = False,
+) -> None:
+    """Direct DEM runs of other shapes on the calibration's bed against the RFT prediction."""
+    import xarray as xr
+
+    from .validate import markdown, validate
+
+    if not rft.is_file():
+        _fail(ValueError(f"--rft {rft}: no such file"))
+    table = xr.load_dataset(rft)
+    folder = runs if runs is not None else Path(str(table.attrs["directory"]))
+    res = validate(table, folder, workers=workers, run=not reduce_only)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    res.to_netcdf(out)
+    text = markdown(res)
+    out.with_suffix(".md").write_text(text)
+    print(text)
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``rft`` command group to the main app."""
     app.add_typer(rft_app, name="rft")
