@@ -59,6 +59,10 @@ def calibrate_cmd(
     )
     out.parent.mkdir(parents=True, exist_ok=True)
     ds.to_netcdf(out)
+    from ..plotting import save
+    from .figures import alpha_maps
+
+    figures = save(alpha_maps(ds), out.with_suffix(""))
     summary = {
         "out": str(out),
         "runs": str(folder),
@@ -68,6 +72,7 @@ def calibrate_cmd(
         "dynamic_coefficient": _num(ds["dynamic_coefficient"]),
         "bulk_density": _num(ds["bulk_density"]),
         "runs_failed": int(ds.attrs.get("runs_failed", 0)),
+        "figures": [str(p) for p in figures],
     }
     if json_:
         print(json.dumps(summary))
