@@ -7,7 +7,18 @@ machinery and fits Li, Zhang & Goldman's Fourier coefficients. Conventions: :mod
 
 from __future__ import annotations
 
+from .calibration import calibrate
 from .integrate import elements, generic_table, predict
 from .model import GENERIC, NAMES, alpha_xy
+from .validate import validate
 
-__all__ = ["GENERIC", "NAMES", "alpha_xy", "elements", "generic_table", "predict"]
+__all__ = [
+    "GENERIC",
+    "NAMES",
+    "alpha_xy",
+    "calibrate",
+    "elements",
+    "generic_table",
+    "predict",
+    "validate",
+]

@@ -33,7 +33,7 @@ def _fail(exc: Exception) -> None:
 @rft_app.command("calibrate")
 def calibrate_cmd(
     out: Annotated[Path, Opt(help="calibration file (NetCDF); runs go to OUT's stem + .d/")],
-    scale: Annotated[str, Opt(help="smoke, quick or full (see graindrag.rft.calibrate)")] = (
+    scale: Annotated[str, Opt(help="smoke, quick or full (see graindrag.rft.calibration)")] = (
         "quick"
     ),
     workers: Annotated[int | None, Opt(help="Dask worker processes (default 1)")] = 1,
@@ -45,7 +45,7 @@ def calibrate_cmd(
     json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
 ) -> None:
     """Run the plate grid (resumable, on Dask) and write alpha tables and fitted coefficients."""
-    from .calibrate import calibrate, grid_for
+    from .calibration import calibrate, grid_for
 
     try:
         grid = grid_for(scale)

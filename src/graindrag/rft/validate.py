@@ -2,7 +2,7 @@
 
 ``validate(table, out)`` runs (or resumes) circle, half circles, ellipses at three angles of
 attack and two polygons at three depths at the quasi-static speed and at the dynamic speeds
-(one depth), with the calibration's bed, via :func:`.calibrate.run_studies`; then predicts each
+(one depth), with the calibration's bed, via :func:`.calibration.run_studies`; then predicts each
 run with the RFT table at the run's measured depth and speed, and tabulates the relative errors
 of drag and lift (static RFT, and static + dynamic) and the angular profiles.
 """
@@ -19,7 +19,7 @@ import xarray as xr
 
 from ..experiment import outline_from_config
 from ..io import is_complete, read_result
-from .calibrate import Grid, run_studies
+from .calibration import Grid, run_studies
 from .integrate import predict
 
 #: Validation shapes on the calibration's small bed: label -> intruder parameters.
