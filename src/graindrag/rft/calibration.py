@@ -409,6 +409,22 @@ def _dynamic(grid: Grid, out: Path, table: xr.Dataset, rho: float):
     return lam, lam_err, rows
 
 
+def _depth_ratio(table: xr.Dataset) -> tuple[float, float, int]:
+    """Mean and standard error of |alpha| at the deepest over the shallowest depth, over the
+    cells whose force is resolved (|alpha| > 3 sigma at both): 1 when F is linear in |z|."""
+    ax, ay = table["alpha_x_by_depth"].values, table["alpha_y_by_depth"].values
+    ex, ey = table["alpha_x_by_depth_err"].values, table["alpha_y_by_depth_err"].values
+    if ax.shape[0] < 2:
+        return math.nan, math.nan, 0
+    mag = np.hypot(ax, ay)
+    err = np.hypot(ex, ey)
+    ok = (mag[0] > 3 * err[0]) & (mag[-1] > 3 * err[-1])
+    r = (mag[-1] / mag[0])[ok]
+    if r.size < 2:
+        return math.nan, math.nan, int(r.size)
+    return float(r.mean()), float(r.std(ddof=1) / math.sqrt(r.size)), int(r.size)
+
+
 def _safe_fit(table: xr.Dataset, basis: str) -> xr.Dataset:
     """The fit, or NaN coefficients (with the reason in ``attrs["note"]``) on too few cells."""
     try:
@@ -465,6 +481,10 @@ def calibrate(
     ds["fit_rms_residual"] = fit["rms_residual"]
     for k in comp.data_vars:
         ds[k] = comp[k]
+    ratio, ratio_err, n_ratio = _depth_ratio(table)
+    ds["depth_ratio"] = ((), ratio, {"long_name": "|alpha(deepest)| / |alpha(shallowest)|"})
+    ds["depth_ratio_err"] = ((), ratio_err)
+    ds["depth_ratio_cells"] = ((), n_ratio)
     ds["dynamic_coefficient"] = ((), lam, {"units": "1", "long_name": "lambda"})
     ds["dynamic_coefficient_err"] = ((), lam_err, {"units": "1"})
     ds = ds.merge(_check_table(grid, out, table))
