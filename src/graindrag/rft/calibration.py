@@ -88,7 +88,7 @@ SCALES: dict[str, Grid] = {
         seeds=[0],
         speed=0.1,
         speed_check=0.2,
-        check_cells=_CHECK[::2] + _CHECK[3:4],
+        check_cells=[(0.0, 0.0), (90.0, 0.0), (0.0, -60.0), (60.0, -60.0)],
         dynamic_speeds=[1.03, 2.06, 3.09],
         dynamic_cells=[(90.0, 0.0), (60.0, 0.0), (0.0, -60.0)],
         params=dict(_TINY_BED),
@@ -332,6 +332,18 @@ def tables(grid: Grid, out: Path) -> xr.Dataset:
     return table
 
 
+def _grid_cell(table: xr.Dataset, beta: float, gamma: float, depth: float) -> xr.Dataset | None:
+    """The table's cell of (beta, gamma) in degrees (beta modulo 180, gamma modulo 360), or
+    None if the grid does not hold it."""
+    from .model import wrap_half_pi, wrap_pi
+
+    db = np.abs(wrap_half_pi(table["beta"].values - beta * DEG))
+    dg = np.abs(wrap_pi(table["gamma"].values - gamma * DEG))
+    if db.min() > 1e-9 or dg.min() > 1e-9:
+        return None
+    return table.isel(beta=int(db.argmin()), gamma=int(dg.argmin())).sel(depth=depth)
+
+
 def _check_table(grid: Grid, out: Path, table: xr.Dataset) -> xr.Dataset:
     """alpha at speed_check vs the quasi-static speed (same cell, deepest depth)."""
     rows = []
@@ -342,7 +354,9 @@ def _check_table(grid: Grid, out: Path, table: xr.Dataset) -> xr.Dataset:
         if not recs:
             continue
         fast = _alpha(recs, grid.plate_length)
-        slow = table.sel(beta=b * DEG, gamma=g * DEG, depth=grid.depths[-1], method="nearest")
+        slow = _grid_cell(table, b, g, grid.depths[-1])
+        if slow is None:
+            continue
         for comp, key in (("alpha_x", "ax"), ("alpha_y", "ay")):
             s_v = float(slow[f"{comp}_by_depth"])
             s_e = float(slow[f"{comp}_by_depth_err"])
@@ -370,7 +384,9 @@ def _dynamic(grid: Grid, out: Path, table: xr.Dataset, rho: float):
     excess, geom, rows = [], [], []
     for b, g in grid.dynamic_cells:
         groups = _cell_records(out, _cell_name(b, g, "dyn"))
-        slow = table.sel(beta=b * DEG, gamma=g * DEG, depth=grid.depths[-1], method="nearest")
+        slow = _grid_cell(table, b, g, grid.depths[-1])
+        if slow is None:
+            continue
         for v in grid.dynamic_speeds:
             recs = groups.get((v, grid.depths[-1]))
             if not recs:
