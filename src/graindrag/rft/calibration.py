@@ -179,15 +179,17 @@ def run_studies(
     workers: int | None = 1,
     scheduler: str | None = None,
     report: Any = None,
+    cache: str | Path | None = None,
 ) -> dict[str, int]:
     """Sweep every (name, StudySpec) into ``out/cells/<name>`` on ONE Dask client (beds shared
-    in ``out/beds``); a cell is resumed like any study. Returns run counts."""
+    in ``cache``, default ``out/beds``); a cell is resumed like any study. Returns run counts."""
     from ..study.sweep import _open_client, sweep
 
     out = Path(out).resolve()
     (out / "cells").mkdir(parents=True, exist_ok=True)
     for _, spec in cells:
         spec.check()  # every config is valid before any work starts
+    beds = Path(cache) if cache is not None else out / "beds"
     client, cluster = _open_client(workers, scheduler)
     counts = {"runs_total": 0, "runs_done_now": 0, "runs_skipped": 0, "runs_failed": 0}
     try:
@@ -195,7 +197,7 @@ def run_studies(
 
         def one(item: tuple[str, Any]):
             name, spec = item
-            return sweep(spec, out / "cells" / name, client=client, cache=out / "beds",
+            return sweep(spec, out / "cells" / name, client=client, cache=beds,
                          report=report)  # fmt: skip
 
         # a cell has few runs: sweep several cells at once so every worker stays busy
@@ -468,9 +470,11 @@ def calibrate(
     scheduler: str | None = None,
     run: bool = True,
     report: Any = None,
+    cache: str | Path | None = None,
 ) -> xr.Dataset:
     """Run (or resume) the plate grid into ``out`` and return the calibration dataset.
 
+    ``cache``: the settled-bed cache (default ``out/beds``).
     ``run=False`` only reduces what ``out`` already holds. The dataset has the alpha tables
     (``alpha_x``, ``alpha_y`` over beta, gamma; per depth in ``*_by_depth``), the fitted
     coefficients ``coef`` +- ``coef_err`` (full basis) and ``coef_generic_basis``, ``zeta``,
@@ -481,7 +485,9 @@ def calibrate(
     out = Path(out)
     counts: dict[str, int] = {}
     if run:
-        counts = run_grid(grid, out, workers=workers, scheduler=scheduler, report=report)
+        counts = run_grid(
+            grid, out, workers=workers, scheduler=scheduler, report=report, cache=cache
+        )
     table = tables(grid, out)
     fit = _safe_fit(table, "full")
     fit_g = _safe_fit(table, "generic")
