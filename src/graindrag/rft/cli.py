@@ -188,6 +188,11 @@ def validate_cmd(
     res.to_netcdf(out)
     text = markdown(res)
     out.with_suffix(".md").write_text(text)
+    if res.sizes.get("run", 0):
+        from ..plotting import save
+        from .figures import profile_figure
+
+        save(profile_figure(res), out.with_name(out.stem + "-profiles"))
     print(text)
 
 

@@ -49,3 +49,32 @@ def alpha_maps(cal: xr.Dataset) -> Figure:
         else "RFT stresses from plate drags"
     )
     return fig
+
+
+def profile_figure(res: xr.Dataset, speed_max: float = 0.5) -> Figure:
+    """Angular profiles R(phi), L(phi): DEM (points) against RFT (lines), one panel per
+    validation shape at the quasi-static speed and its deepest depth."""
+    labels = list(dict.fromkeys(res["label"].values.astype(str)))
+    ncol = 4
+    nrow = max(1, math.ceil(len(labels) / ncol))
+    fig = Figure(figsize=(3.0 * ncol, 2.6 * nrow), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, squeeze=False)).ravel()
+    phi = np.degrees(res["phi"].values)
+    for ax, lab in zip(axes, labels, strict=False):
+        idx = np.where((res["label"].values.astype(str) == lab) & (res["speed"].values < speed_max))
+        if idx[0].size == 0:
+            continue
+        i = int(idx[0][np.argmax(res["depth"].values[idx])])
+        for q, color in (("drag", "C0"), ("lift", "C3")):
+            ax.plot(phi, res[f"dem_profile_{q}"].values[i], "o", ms=2.5, color=color,
+                    label=f"DEM {q}")  # fmt: skip
+            ax.plot(phi, res[f"rft_profile_{q}"].values[i], "-", color=color, label=f"RFT {q}")
+        ax.set_title(f"{lab}, D = {100 * float(res['depth'][i]):.1f} cm", fontsize=9)
+        ax.axhline(0.0, color="0.7", lw=0.5)
+    for ax in axes[len(labels) :]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize=7)
+    for ax in axes[-ncol:]:
+        ax.set_xlabel("phi (deg, 0 = leading point)")
+    fig.supylabel("force per 10-deg bin (N)")
+    return fig
