@@ -8,22 +8,20 @@ reaches every other option. Bad input ends with a one-line error and exit code 2
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import sys
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from pydantic import ValidationError
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from .config import RunConfig, validation_message
+from .config import RunConfig
+from .configure import InputError, build_config, default_output, load_toml, parse_sets
 
 app = typer.Typer(
     add_completion=False,
@@ -31,94 +29,6 @@ app = typer.Typer(
     help="graindrag: intruders dragged through 2D granular media (soft-sphere DEM).",
 )
 err = Console(stderr=True)
-
-RUN_FLAGS = ("shape", "speed", "depth", "grains", "width", "travel", "seed", "threads", "dt")
-ALIASES = {
-    "shape": "intruder.shape",
-    "diameter": "intruder.diameter",
-    "speed": "drag.speed",
-    "depth": "drag.depth",
-    "travel": "drag.travel",
-    "start_x": "drag.start_x",
-    "grains": "bed.grains",
-    "seed": "bed.seed",
-    "width": "container.width",
-    "threads": "numerics.threads",
-    "dt": "numerics.dt",
-}
-
-
-class InputError(ValueError):
-    """Bad input from the command line or a config file."""
-
-
-def _suggest(name: str, options: list[str]) -> str:
-    close = difflib.get_close_matches(name, options, n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _section_fields(section: str) -> list[str]:
-    model = RunConfig.model_fields[section].annotation
-    return list(model.model_fields)  # type: ignore[union-attr]
-
-
-def nested_from_flat(flat: dict[str, Any], origin: str) -> dict[str, dict[str, Any]]:
-    """Turn run-flag names and dotted keys into RunConfig sections, checking every name."""
-    sections = list(RunConfig.model_fields)
-    out: dict[str, dict[str, Any]] = {}
-    for key, value in flat.items():
-        dotted = ALIASES.get(key, key)
-        if "." not in dotted:
-            raise InputError(
-                f"unknown key {key!r} in {origin}{_suggest(key, list(ALIASES) + sections)}"
-            )
-        section, name = dotted.split(".", 1)
-        if section not in sections:
-            raise InputError(
-                f"unknown section {section!r} in {origin}{_suggest(section, sections)}"
-            )
-        fields = _section_fields(section)
-        if name not in fields:
-            raise InputError(f"unknown key {section}.{name} in {origin}{_suggest(name, fields)}")
-        out.setdefault(section, {})[name] = value
-    return out
-
-
-def load_toml(path: Path) -> dict[str, Any]:
-    """Flat ``name -> value`` mapping from a TOML file (tables become dotted names)."""
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"config file {path} is not valid TOML: {exc}") from None
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            for sub, v in value.items():
-                flat[f"{key}.{sub}"] = v
-        else:
-            flat[key] = value
-    return flat
-
-
-def parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items or []:
-        if "=" not in item:
-            raise InputError(f"--set needs section.name=value, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
-    return out
-
-
-def build_config(flat: dict[str, Any], origin: str = "the command line") -> RunConfig:
-    """Validated RunConfig, or InputError with every problem on one line each."""
-    nested = nested_from_flat(flat, origin)
-    try:
-        return RunConfig.model_validate(nested)
-    except ValidationError as exc:
-        raise InputError(validation_message(exc)) from None
 
 
 def _progress_callback(progress: Progress):
@@ -147,18 +57,25 @@ def _make_progress(enabled: bool) -> Progress:
     )
 
 
+def _json_clean(values: dict[str, Any]) -> dict[str, Any]:
+    """NaN and infinities as null (JSON has neither)."""
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in values.items()
+    }
+
+
+def _table(values: dict[str, Any], title: str) -> Table:
+    table = Table(title=title, show_header=False)
+    for key, value in values.items():
+        table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
+    return table
+
+
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     if as_json:
-        clean = {
-            k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in summary.items()
-        }
-        print(json.dumps(clean, sort_keys=False))
+        print(json.dumps(_json_clean(summary), sort_keys=False))
         return
-    table = Table(title="graindrag run", show_header=False)
-    for key, value in summary.items():
-        table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
-    Console().print(table)
+    Console().print(_table(summary, "graindrag run"))
 
 
 def _fail(exc: Exception) -> None:
@@ -213,6 +130,9 @@ def run(
     shape: Annotated[
         str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon, plate")
     ] = None,
+    diameter: Annotated[
+        str | None, Opt(help='intruder diameter, e.g. "2.54 cm" (reference length of every shape)')
+    ] = None,
     speed: Annotated[str | None, Opt(help='drag speed, e.g. "103 cm/s" (SI if no unit)')] = None,
     depth: Annotated[
         str | None, Opt(help='depth below the settled surface, e.g. "3.75 cm"')
@@ -222,10 +142,20 @@ def run(
     travel: Annotated[str | None, Opt(help="distance dragged (default 270 d_small)")] = None,
     seed: Annotated[int | None, Opt(help="bed seed (independent runs)")] = None,
     threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
-    dt: Annotated[str | None, Opt(help='time step, "auto" (t_c/50) or a time')] = None,
+    dt: Annotated[
+        str | None, Opt(help='time step, "auto" (t_c/numerics.dt_fraction) or a time')
+    ] = None,
+    far_field: Annotated[
+        str | None, Opt(help="live (every grain integrated) or frozen (quiescent far field held)")
+    ] = None,
+    backend: Annotated[
+        str | None, Opt(help="engine: cpu, or cuda (experimental, needs an NVIDIA GPU)")
+    ] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
-    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    set_: Annotated[
+        list[str] | None, Opt("--set", help="section.name=value (lists: [[0,0],[0.01,0],...])")
+    ] = None,
     json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
     cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
     no_cache: Annotated[bool, Opt("--no-cache", help="do not read or write the bed cache")] = False,
@@ -237,12 +167,31 @@ def run(
     checkpoint_wall: Annotated[
         float, Opt(help="write a checkpoint every this many seconds of wall time (0: never)")
     ] = 600.0,
+    motion: Annotated[str | None, Opt(help="velocity (default), force, spring or free")] = None,
+    force: Annotated[
+        str | None, Opt(help='force mode: "0.3 N" (along +x) or "0.3 N, -0.1 N"')
+    ] = None,
+    spring_k: Annotated[str | None, Opt(help='spring mode stiffness, e.g. "50 N/m"')] = None,
+    launch_velocity: Annotated[
+        str | None, Opt(help='free mode initial velocity, e.g. "1 m/s, -0.5 m/s"')
+    ] = None,
+    gravity_on_intruder: Annotated[str | None, Opt(help="yes (default) or no")] = None,
+    lock: Annotated[
+        str | None, Opt(help='locked dofs "y,rotation" (force/spring default), "none" (free)')
+    ] = None,
+    spin: Annotated[
+        str | None, Opt(help='prescribed (velocity) or initial angular velocity, "10 rad/s"')
+    ] = None,
+    snapshot_every: Annotated[
+        str | None, Opt(help='store a configuration every this much travel, e.g. "5 mm"')
+    ] = None,
 ) -> None:
     """Run one drag experiment and write its result file."""
     try:
         flat: dict[str, Any] = load_toml(config) if config else {}
         given = {
             "shape": shape,
+            "diameter": diameter,
             "speed": speed,
             "depth": depth,
             "grains": grains,
@@ -251,6 +200,16 @@ def run(
             "seed": seed,
             "threads": threads,
             "dt": dt,
+            "far_field": far_field,
+            "motion": motion,
+            "force": force,
+            "spring_k": spring_k,
+            "launch_velocity": launch_velocity,
+            "gravity_on_intruder": gravity_on_intruder,
+            "lock": lock,
+            "spin": spin,
+            "measure.snapshot_every": snapshot_every,
+            "backend": backend,
         }
         flat.update({k: v for k, v in given.items() if v is not None})
         flat.update(parse_sets(set_))
@@ -274,13 +233,6 @@ def run(
         checkpoint_every=checkpoint_every,
         checkpoint_wall=checkpoint_wall if checkpoint_wall > 0 else None,
     )
-
-
-def default_output(cfg: RunConfig) -> Path:
-    """``graindrag-out/<shape>-V<cm/s>-D<cm>-s<seed>.nc``."""
-    v = cfg.drag.speed * 100
-    d = cfg.drag.depth * 100
-    return Path("graindrag-out") / f"{cfg.intruder.shape}-V{v:g}-D{d:g}-s{cfg.bed.seed}.nc"
 
 
 DEMO = {
@@ -364,6 +316,137 @@ def export(
     except (ResultFileError, InputError, ValueError) as exc:
         _fail(exc)
     err.print("written: " + ", ".join(str(p) for p in paths))
+
+
+def _show_result(path: Path, as_json: bool) -> None:
+    """The summary table of ``graindrag run`` and the run's configuration, from the file."""
+    from .experiment import summary_from_attrs
+    from .io import ResultFileError, read_result
+
+    try:
+        ds = read_result(path)
+    except ResultFileError as exc:
+        _fail(exc)
+    attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
+    summary = summary_from_attrs(ds)
+    summary["output"] = str(path)  # where the file is now
+    summary.update({k: attrs[k] for k in ("intruder_outline", "bed_source") if k in attrs})
+    config = {k.removeprefix("config."): v for k, v in attrs.items() if k.startswith("config.")}
+    if as_json:
+        print(json.dumps({**_json_clean(summary), "config": _json_clean(config)}))
+        return
+    Console().print(_table(summary, f"graindrag run: {path}"))
+    Console().print(_table(config, "configuration"))
+
+
+def _show_study(folder: Path, as_json: bool) -> None:
+    """The runs of a study directory and their state (done, partial, missing)."""
+    from .study.spec import SpecError
+    from .study.sweep import read_spec, run_states
+
+    try:
+        spec = read_spec(folder)
+        if spec is None:
+            raise InputError(
+                f"{folder} is a directory without study.json: give a result file (.nc) or the "
+                "directory of a study made by graindrag sweep"
+            )
+        states = run_states(spec, folder)
+    except (InputError, SpecError, ValueError) as exc:
+        _fail(exc)
+    counts = {s: sum(1 for _, st, _ in states if st == s) for s in ("done", "partial", "missing")}
+    if as_json:
+        runs = [
+            {"name": t.name, "state": st, "note": note, **t.point.model_dump()}
+            for t, st, note in states
+        ]
+        print(json.dumps({"study": spec.name, "out": str(folder), **counts, "runs": runs}))
+        return
+    table = Table(title=f"study {spec.name!r} in {folder}")
+    for column in ("run", "state", "note"):
+        table.add_column(column)
+    for task, state, note in states:
+        table.add_row(task.name, state, note or "")
+    Console().print(table)
+    Console().print(", ".join(f"{n} {s}" for s, n in counts.items()), highlight=False)
+
+
+@app.command()
+def show(
+    path: Annotated[Path, typer.Argument(help="a result file (.nc) or a study directory")],
+    json_: Annotated[bool, Opt("--json", help="print one line of JSON")] = False,
+) -> None:
+    """Summary and configuration of a stored run, or the runs of a study and their state."""
+    if path.is_dir():
+        _show_study(path, json_)
+    else:
+        _show_result(path, json_)
+
+
+@app.command()
+def impact(
+    height: Annotated[str, Opt(help='drop height of the lowest point, e.g. "5 cm"')] = "0",
+    speed: Annotated[str, Opt(help='downward speed at that height, e.g. "1 m/s"')] = "0",
+    shape: Annotated[str | None, Opt(help="intruder shape (default circle)")] = None,
+    grains: Annotated[int | None, Opt(help="number of grains in the bed")] = None,
+    width: Annotated[str | None, Opt(help='container width, e.g. "20 cm"')] = None,
+    seed: Annotated[int | None, Opt(help="bed seed")] = None,
+    threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
+    lock: Annotated[str | None, Opt(help='locked dofs, e.g. "x,rotation" (default none)')] = None,
+    out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
+    config: Annotated[Path | None, Opt(help="TOML file with the run names")] = None,
+    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
+    cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
+    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Drop a free intruder onto a settled bed; stops when it is at rest (graindrag.impact)."""
+    from .bed import BedError
+    from .impact import ImpactExperiment
+    from .simulation import SimulationBlowup
+    from .units import to_si
+
+    try:
+        flat: dict[str, Any] = load_toml(config) if config else {}
+        given = {
+            "shape": shape, "grains": grains, "width": width, "seed": seed,
+            "threads": threads, "lock": lock,
+        }  # fmt: skip
+        flat.update({k: v for k, v in given.items() if v is not None})
+        flat.update(parse_sets(set_))
+        flat["motion"] = "free"
+        cfg = build_config(flat, str(config) if config else "the command line")
+        h = to_si(height, "m")
+        v = to_si(speed, "m/s")
+    except (InputError, ValueError) as exc:
+        _fail(exc)
+    show = not quiet and sys.stderr.isatty()
+    try:
+        with _make_progress(show) as progress:
+            exp = ImpactExperiment(
+                cfg, height=h, speed=v, cache=cache_dir, progress=_progress_callback(progress)
+            )
+            result = exp.run(out)
+    except (BedError, SimulationBlowup, ValueError) as exc:
+        _fail(exc)
+    _print_summary(result.summary, json_)
+@app.command()
+def movie(
+    result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],
+    out: Annotated[Path, Opt("--out", "-o", help="the movie: .mp4 (H.264) or .gif")],
+    color: Annotated[str, Opt(help="colour grains by force, speed or spin")] = "force",
+    fps: Annotated[float, Opt(help="frames (stored snapshots) per second")] = 10.0,
+    frame: Annotated[str, Opt(help="camera: lab (fixed) or intruder (follows it)")] = "lab",
+) -> None:
+    """A movie of the snapshots stored in a result file (see ``--snapshot-every``)."""
+    from .io import ResultFileError
+    from .movie import MovieError, write_movie
+
+    try:
+        path = write_movie(result, out, color_by=color, fps=fps, frame=frame)  # type: ignore[arg-type]
+    except (ResultFileError, MovieError) as exc:
+        _fail(exc)
+    err.print(f"written: {path}")
 
 
 def _register_study_commands() -> None:

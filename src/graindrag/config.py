@@ -7,7 +7,15 @@ is named here and its default documented:
 
 * ``Numerics.dt``: the paper's "time step of 0.001" has no stated unit. ``"auto"`` (default)
   takes ``t_c / dt_fraction`` with the Hertz collision time ``t_c`` of two small grains at the
-  run's largest expected relative speed.
+  run's largest expected relative speed (``dt_speed``, default max(2 V, 1 m/s)).
+  ``dt_fraction = 25`` (default) is measured, not assumed (``benchmarks/dt_convergence.py``,
+  ``docs/timestep.md``): over 2 shapes x 3 speeds (10.3-309 cm/s) x 2 depths x 3 seeds, the
+  systematic shift of drag, lift, top/bottom lift and contacts from ``dt_fraction = 100``,
+  fitted as ``c (100/f)^2`` over f = 10 ... 100, stays within 3% of each case's scale at
+  f >= 25 (largest: +2.7 +- 1.2% in the contacts of the half circle at 309 cm/s) and exceeds
+  it at f = 20 (+4.3 +- 2.0%). That is twice the step of the former default t_c/50. The
+  paper's "0.001", read in units of sqrt(d/g), is 1.75e-5 s, about t_c/20 at 1 m/s: a step
+  this study finds a few percent too coarse for the contacts at the highest speeds.
 * ``Bed.settle_ke``: the paper's "1e-4 J per disk" would be a speed of ~2 m/s, so it cannot be
   literal; the default criterion is the mean kinetic energy per disk divided by
   ``m g d`` (mean grain) below ``1e-4``, an rms speed of ~2.5 mm/s, 2.5% of the slowest drag
@@ -24,6 +32,9 @@ is named here and its default documented:
 * ``Contact.clamp_attractive``: an attractive normal force (damping while separating) is
   clamped at zero by default.
 * ``Contact.friction``: ``"coulomb"`` (the paper's pure Coulomb) or ``"regularized"``.
+* ``Numerics.backend``: ``"cpu"`` (default) or ``"cuda"``, the experimental batched GPU engine
+  of :mod:`graindrag.kernels.cuda` (same step order and contact law; forces agree with the
+  CPU engine to rounding, trajectories only statistically).
 """
 
 from __future__ import annotations
@@ -58,6 +69,37 @@ Angle = Annotated[float, _unit("radian")]
 Stiffness = Annotated[float, _unit("N/m^1.5")]
 Damping = Annotated[float, _unit("N*s/m^1.5")]
 LinearDamping = Annotated[float, _unit("N*s/m")]
+Force = Annotated[float, _unit("N")]
+SpringStiffness = Annotated[float, _unit("N/m")]
+Density = Annotated[float, _unit("kg/m^3")]
+Inertia = Annotated[float, _unit("kg*m^2")]
+AngularSpeed = Annotated[float, _unit("radian/s")]
+
+
+def _vector(value: Any) -> Any:
+    """A 2-vector from a scalar (along +x), a pair, or a string ``"0.3 N"`` / ``"0.3 N, 0 N"``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",")]
+        return (parts[0], "0") if len(parts) == 1 else tuple(parts)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return (value, 0.0)
+    return value
+
+
+def _lock_list(value: Any) -> Any:
+    """``"y,rotation"`` -> ``["y", "rotation"]``; ``"none"`` or ``""`` -> ``[]``."""
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",") if p.strip()]
+        return [] if parts == ["none"] else parts
+    return value
+
+
+ForceVector = Annotated[tuple[Force, Force], BeforeValidator(_vector)]
+VelocityVector = Annotated[tuple[Speed, Speed], BeforeValidator(_vector)]
+Dof = Literal["x", "y", "rotation"]
+
+#: Most configurations one result file stores (``measure.snapshots``, ``snapshot_every``).
+MAX_SNAPSHOTS = 1000
 
 SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate")
 Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate"]
@@ -210,6 +252,12 @@ class Bed(Section):
         ),
     )
     relax_time: Time = Field(0.02, ge=0.0, description="relaxation after the intruder is placed")
+    settle_dt_fraction: float | None = Field(
+        None,
+        ge=10.0,
+        le=1e6,
+        description="settling step t_c/settle_dt_fraction; default numerics.dt_fraction",
+    )
     surface_column: Length = Field(
         0.02, gt=0.0, description="column width for the free-surface height"
     )
@@ -228,6 +276,35 @@ class Drag(Section):
     direction: Angle = Field(0.0, ge=-math.pi, le=math.pi, description="gamma, CCW from +x")
     travel: Length | None = Field(None, gt=0.0, description="default 270 d_small")
     start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
+    # motion modes (graindrag.motion); speed is the spring end's speed in spring mode and
+    # the expected speed (for dt and the default duration) in force and free modes
+    motion: Literal["velocity", "force", "spring", "free"] = Field(
+        "velocity", description="velocity, force, spring or free (see graindrag.motion)"
+    )
+    force: ForceVector = Field((0.0, 0.0), description="applied force in force mode (N)")
+    spring_k: SpringStiffness | None = Field(None, gt=0.0, description="spring mode (N/m)")
+    launch_velocity: VelocityVector = Field((0.0, 0.0), description="free mode, m/s")
+    spin: AngularSpeed = Field(
+        0.0, ge=-1e4, le=1e4, description="prescribed (velocity) or initial angular velocity"
+    )
+    gravity_on_intruder: bool = True
+    lock: Annotated[list[Dof] | None, BeforeValidator(_lock_list)] = Field(
+        None, description="locked dofs; default: y,rotation (force, spring), none (free)"
+    )
+    intruder_density: Density = Field(7850.0, gt=0.0, le=1e5, description="default steel")
+    intruder_thickness: Length | None = Field(
+        None, gt=0.0, description="mass = density*thickness*area; default 2/3 mean grain d"
+    )
+    intruder_mass: Mass | None = Field(None, gt=0.0, description="overrides density (kg)")
+    intruder_inertia: Inertia | None = Field(
+        None, gt=0.0, description="about the reference point; default from the outline"
+    )
+    duration: Time | None = Field(
+        None, gt=0.0, description="spring: default travel/speed; force, free: twice that"
+    )
+    stop_speed: Speed = Field(
+        0.005, gt=0.0, description="free mode: at rest below this speed (stop_time)"
+    )
 
 
 class Measure(Section):
@@ -242,7 +319,17 @@ class Measure(Section):
     profile_bins: int = Field(36, ge=2, le=3600)
     field_window: tuple[Length, Length] = (0.30, 0.30)
     field_cell: Length = Field(0.005, gt=0.0)
-    snapshots: int = Field(4, ge=0, le=1000, description="configurations stored in the result")
+    snapshots: int = Field(
+        4, ge=0, le=MAX_SNAPSHOTS, description="configurations stored in the result"
+    )
+    snapshot_every: Length | None = Field(
+        None,
+        gt=0.0,
+        description=(
+            "travel between stored configurations (at the nearest sample), e.g. for a movie; "
+            "default: measure.snapshots evenly spaced"
+        ),
+    )
     block_count: int = Field(10, ge=2, le=1000, description="blocks for the standard error")
 
 
@@ -250,7 +337,9 @@ class Numerics(Section):
     """Time step, neighbour lists, threads and blow-up thresholds."""
 
     dt: Literal["auto"] | Time = "auto"
-    dt_fraction: float = Field(50.0, ge=10.0, le=1e6, description="dt = t_c / dt_fraction")
+    dt_fraction: float = Field(
+        25.0, ge=10.0, le=1e6, description="dt = t_c / dt_fraction (measured: docs/timestep.md)"
+    )
     dt_speed: Speed | None = Field(
         None, gt=0.0, description="relative speed for t_c; default max(2 V, 1 m/s)"
     )
@@ -259,6 +348,29 @@ class Numerics(Section):
     threads: int | None = Field(None, ge=1, le=1024, description="default: all cores")
     max_overlap: float = Field(0.6, gt=0.0, le=2.0, description="blow-up: overlap/radius")
     max_speed: Speed = Field(100.0, gt=0.0, description="blow-up: grain speed")
+    far_field: Literal["live", "frozen"] = Field(
+        "live",
+        description=(
+            "frozen: quiescent grains far from the intruder are held in place and woken when "
+            "the force on them changes (kernels/farfield.py); live: every grain is integrated"
+        ),
+    )
+    frozen_radius: Length = Field(
+        0.10, gt=0.0, le=100.0, description="no frozen grain within this distance of the intruder"
+    )
+    freeze_speed: Speed = Field(
+        5e-3, gt=0.0, le=10.0, description="a grain freezes below this speed (and spin speed r w)"
+    )
+    wake_fraction: float = Field(
+        0.25,
+        gt=0.0,
+        le=10.0,
+        description="wake when the net contact force departs by this fraction of the load scale",
+    )
+    freeze_interval: Time = Field(1e-3, gt=0.0, le=10.0, description="time between freeze checks")
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description="engine: cpu (Numba threads) or cuda (experimental, numba-cuda GPU)"
+    )
 
 
 class RunConfig(Section):
@@ -296,6 +408,12 @@ class RunConfig(Section):
 
     @model_validator(mode="after")
     def _geometry(self) -> RunConfig:
+        if self.drag.direction != 0.0 and self.drag.motion != "velocity":
+            raise ValueError(
+                f"drag.direction={self.drag.direction:g} rad applies to drag.motion='velocity' "
+                f"only (the prescribed velocity's direction), got drag.motion="
+                f"{self.drag.motion!r}: leave drag.direction at 0"
+            )
         width = self.container.width
         start = self.resolved_start_x()
         travel = self.resolved_travel()
@@ -312,11 +430,13 @@ class RunConfig(Section):
             )
         step = travel * math.cos(self.drag.direction)  # == travel for direction 0
         auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
+        default = " (270 x the smaller grains.diameters)" if self.drag.travel is None else ""
         if start + step + half >= width:
             raise ValueError(
-                f"drag.travel={travel:g} m from drag.start_x={start:g} m{auto} runs into the "
-                f"right wall: travel must be < {(width - start - half) / (step / travel):g} m "
-                f"for container.width={width:g} m, intruder.diameter={2 * half:g} m and "
+                f"drag.travel={travel:g} m{default} from drag.start_x={start:g} m{auto} runs "
+                f"into the right wall: travel must be < "
+                f"{(width - start - half) / (step / travel):g} m for container.width={width:g} m, "
+                f"intruder.diameter={2 * half:g} m and "
                 f"drag.direction={self.drag.direction:g} rad"
             )
         if start + step - half <= 0.0:
@@ -325,6 +445,21 @@ class RunConfig(Section):
                 f"left wall: travel must be < {(start - half) / (-step / travel):g} m for "
                 f"intruder.diameter={2 * half:g} m and drag.direction={self.drag.direction:g} rad"
             )
+        every = self.measure.snapshot_every
+        if every is not None:
+            sample_travel = self.resolved_sample_interval() * self.drag.speed
+            if not sample_travel * (1 - 1e-9) <= every <= travel * (1 + 1e-9):
+                raise ValueError(
+                    f"measure.snapshot_every={every:g} m must be in [{sample_travel:g}, "
+                    f"{travel:g}] m: snapshots are taken at samples (one per {sample_travel:g} "
+                    f"m of travel) and within the travel {travel:g} m"
+                )
+            if travel / every > MAX_SNAPSHOTS * (1 + 1e-9):
+                raise ValueError(
+                    f"measure.snapshot_every={every:g} m stores {int(travel / every)} "
+                    f"configurations over the travel {travel:g} m; at most {MAX_SNAPSHOTS}: "
+                    f"it must be >= {travel / MAX_SNAPSHOTS:g} m"
+                )
         if self.resolved_transient() >= travel:
             raise ValueError(
                 f"measure.transient={self.resolved_transient():g} m must be < the travel "

@@ -18,7 +18,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,19 +36,24 @@ from .bed import (
     check_depth,
     depth_limits,
     free_surface_height,
+    load_bed,
     settled_bed,
     surface_upper_bound,
 )
 from .checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from .config import RunConfig, flatten_for_attrs
+from .configure import config_from_overrides
 from .intruder import Outline, make_outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
-from .measure import FlowField, IntruderRecorder, SnapshotRecorder
+from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+from .measure.protocol import check_recorder
+from .motion import lowest_point, motion_axes, motion_from_config, run_steps
 from .physics import froude, hertz_contact_time
 from .simulation import Simulation, auto_dt, check_dt
 from .state import GrainState
 
 Progress = Callable[[float, float, str], None]
+BedSource = SettledBed | str | os.PathLike[str]
 
 
 def outline_from_config(cfg: RunConfig) -> Outline:
@@ -70,17 +75,6 @@ def outline_from_config(cfg: RunConfig) -> Outline:
             angle_of_attack=it.angle_of_attack,
         )
     return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
-
-
-def motion_axes(cfg: RunConfig) -> tuple[float, float, float, float]:
-    """``(ex, ey, lx, ly)``: the unit velocity (cos g, sin g) and the lift axis (-sin g, cos g).
-
-    The one place that turns ``drag.direction`` g into vectors: the intruder moves with
-    ``speed * e``; drag = -F . e, lift = F . l. For g = 0, e = (1, 0) and l = (0, 1) exactly.
-    """
-    g = cfg.drag.direction
-    c, s = math.cos(g), math.sin(g)
-    return c, s, -s, c
 
 
 def check_path_depth(cfg: RunConfig, outline: Outline, surface: float) -> None:
@@ -121,9 +115,15 @@ def project_forces(ds: xr.Dataset, cfg: RunConfig) -> xr.Dataset:
     return ds
 
 
+def dt_speed(cfg: RunConfig) -> float:
+    """Relative speed at which the drag step's t_c is taken: ``numerics.dt_speed`` or
+    max(2 V, 1 m/s). The step rule and the Simulation's step guard both use it."""
+    return cfg.numerics.dt_speed or max(2.0 * cfg.drag.speed, 1.0)
+
+
 def drag_dt(cfg: RunConfig) -> float:
-    """Drag-phase step: explicit, or t_c/dt_fraction at dt_speed (default max(2 V, 1 m/s))."""
-    speed = cfg.numerics.dt_speed or max(2.0 * cfg.drag.speed, 1.0)
+    """Drag-phase step: explicit, or t_c/dt_fraction at :func:`dt_speed`."""
+    speed = dt_speed(cfg)
     m_small = min(cfg.grains.masses)
     if cfg.numerics.dt == "auto":
         return auto_dt(m_small, cfg.contact.kappa, speed, cfg.numerics.dt_fraction)
@@ -142,6 +142,8 @@ SUMMARY_SERIES = (
     "contacts",
     "contacts_top",
     "contacts_bottom",
+    "torque",
+    "speed",
 )
 
 
@@ -165,24 +167,58 @@ class RunResult:
 
 
 class DragExperiment:
-    """A drag run described by a :class:`RunConfig`; ``run()`` executes it."""
+    """A drag run described by a :class:`RunConfig`; ``run()`` executes it.
+
+    ``observers``: your own recorders (see :mod:`graindrag.measure.protocol`), called every
+    sample after the built-in ones; their variables go into the result. ``bed``: a
+    :class:`~graindrag.bed.SettledBed` (e.g. from :func:`~graindrag.bed.bed_from_arrays`) or
+    the path of one written by :func:`~graindrag.bed.save_bed`, used instead of generating
+    and settling ``cfg.bed`` (``bed.insertion`` must then be ``carve``). ``outline``: an
+    :class:`~graindrag.intruder.Outline` used instead of ``cfg.intruder``'s shape
+    (``intruder.diameter`` stays the reference length: default start_x, transient, Froude).
+    """
 
     def __init__(
         self,
         cfg: RunConfig,
         *,
-        cache: str | os.PathLike | None = None,
+        cache: str | os.PathLike[str] | None = None,
         use_cache: bool = True,
         progress: Progress | None = None,
+        observers: Sequence[Recorder] = (),
+        bed: BedSource | None = None,
+        outline: Outline | None = None,
     ) -> None:
         self.cfg = cfg
         self.cache = cache
         self.use_cache = use_cache
         self.progress = progress
-        self.outline = outline_from_config(cfg)
+        for k, obs in enumerate(observers):
+            check_recorder(obs, f"observers[{k}]")
+        self.observers = list(observers)
+        if outline is not None and not isinstance(outline, Outline):
+            raise TypeError(f"outline must be a graindrag.Outline, got {type(outline).__name__}")
+        self.custom_outline = outline is not None
+        self.outline = outline if outline is not None else outline_from_config(cfg)
+        self.bed_source: str | None = None
+        self.bed: SettledBed | None = None
+        if bed is not None:
+            if cfg.bed.insertion != "carve":
+                raise BedError(
+                    "a given bed needs bed.insertion='carve' (settle_with settles a new bed "
+                    f"around the intruder), got {cfg.bed.insertion!r}"
+                )
+            if isinstance(bed, SettledBed):
+                self.bed, self.bed_source = bed, bed.key
+            else:
+                self.bed, self.bed_source = load_bed(bed), str(bed)
         self.dt = drag_dt(cfg)
-        check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
-        check_path_depth(cfg, self.outline, surface_upper_bound(cfg))
+        if self.bed is not None:
+            check_depth(cfg, self.outline, self.bed.surface_height)
+            check_path_depth(cfg, self.outline, self.bed.surface_height)
+        else:
+            check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
+            check_path_depth(cfg, self.outline, surface_upper_bound(cfg))
 
     # ------------------------------------------------------------------ phases
     def prepare(
@@ -195,13 +231,16 @@ class DragExperiment:
         """
         cfg = self.cfg
         x0 = cfg.resolved_start_x()
-        base = settled_bed(
-            cfg,
-            cache=self.cache,
-            use_cache=self.use_cache,
-            progress=self.progress,
-            checkpoint_wall=settle_checkpoint_wall,
-        )
+        if self.bed is not None:
+            base = self.bed
+        else:
+            base = settled_bed(
+                cfg,
+                cache=self.cache,
+                use_cache=self.use_cache,
+                progress=self.progress,
+                checkpoint_wall=settle_checkpoint_wall,
+            )
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height)
             check_path_depth(cfg, self.outline, base.surface_height)
@@ -228,13 +267,13 @@ class DragExperiment:
     def plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
         """Step counts and schedules of the drag phase, fixed when it starts."""
         cfg = self.cfg
-        steps = int(math.ceil(cfg.resolved_travel() / (cfg.drag.speed * self.dt)))
+        steps = run_steps(cfg, self.dt)
         every = max(int(round(cfg.resolved_sample_interval() / self.dt)), 1)
         samples = steps // every
-        n_snap = cfg.measure.snapshots
         start = sim.step
         x_start, iy = sim.intruder_position
         return {
+            "far_field_start": sim.far_field_counters(),
             "start_step": start,
             "t0": sim.time,
             "steps": steps,
@@ -243,25 +282,55 @@ class DragExperiment:
             "iy": iy,
             "surface": surface,
             "bed_from_cache": bed.from_cache,
-            "snap_steps": sorted(
-                {start + every * max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)}
-            ),
+            "snap_steps": [start + every * k for k in self._snapshot_samples(samples, every)],
         }
 
-    def recorders(self, plan: dict[str, Any]) -> dict[str, Any]:
-        """The run's observers (forces and profiles, flow fields, snapshots) for ``plan``."""
+    def _snapshot_samples(self, samples: int, every: int) -> list[int]:
+        """Indices (1..samples) of the samples that store a configuration: one at each
+        ``measure.snapshot_every`` of travel (the nearest sample), else ``measure.snapshots``
+        evenly spaced ending at the last sample."""
+        cfg = self.cfg
+        spacing = cfg.measure.snapshot_every
+        if spacing is None:
+            n_snap = cfg.measure.snapshots
+            return sorted({max(1, round(samples * (k + 1) / n_snap)) for k in range(n_snap)})
+        sample_travel = every * self.dt * cfg.drag.speed
+        count = int(math.floor(cfg.resolved_travel() / spacing * (1 + 1e-9)))
+        wanted = (round(j * spacing / sample_travel) for j in range(1, count + 1))
+        return sorted({min(samples, max(1, k)) for k in wanted})
+
+    def recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
+        """The run's recorders for ``plan``: the built-in ones (forces and profiles, flow
+        fields, snapshots), then the user's observers (``observer0``, ``observer1`` ...)."""
         cfg = self.cfg
         t0 = plan["t0"]
         transient_time = cfg.resolved_transient() / cfg.drag.speed
-        return {
+        built: dict[str, Recorder] = {
             "forces": IntruderRecorder(
-                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"]
+                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"], plan["iy"]
             ),
             "flow": FlowField(
                 cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time
             ),
             "snaps": SnapshotRecorder(plan["snap_steps"], t0),
         }
+        built.update({f"observer{k}": obs for k, obs in enumerate(self.observers)})
+        return built
+
+    def _restored_recorders(self, plan: dict[str, Any], saved: dict[str, Any]) -> dict[str, Any]:
+        """This run's recorders, each with the state a checkpoint saved for it."""
+        recorders = self.recorders(plan)
+        for name, rec in recorders.items():
+            has_state = callable(getattr(rec, "state_dict", None))
+            if not has_state:
+                continue  # stateless: used as given
+            if name not in saved:
+                raise CheckpointError(
+                    f"the checkpoint holds no state for recorder {name!r} "
+                    f"({type(rec).__name__}); resume with the observers of the interrupted run"
+                )
+            recorders[name] = type(rec).from_state(saved[name])  # type: ignore[attr-defined]
+        return recorders
 
     def _simulation(self, state: GrainState, position: tuple[float, float]) -> Simulation:
         """The drag-phase Simulation of this run's config for ``state``."""
@@ -270,13 +339,15 @@ class DragExperiment:
             state, dt=self.dt, contact=cfg.contact, gravity=cfg.container.gravity,
             width=cfg.container.width, intruder=self.outline, intruder_position=position,
             numerics=cfg.numerics, profile_bins=cfg.measure.profile_bins,
+            dt_speed=dt_speed(cfg),
         )  # fmt: skip
 
     def _restore(self, saved: dict[str, Any]) -> Simulation:
         """A Simulation continuing bit for bit from a checkpoint's saved state."""
         state = GrainState(saved["dyn"], saved["prop"], saved["ids"])
         sim = self._simulation(state, (0.0, 0.0))
-        sim.set_state(saved)
+        sim.motion = motion_from_config(self.cfg, self.outline)[0]
+        sim.set_state(saved)  # the saved mpar and ist hold the motion state
         return sim
 
     def run(
@@ -308,12 +379,17 @@ class DragExperiment:
         config_text = cfg.model_dump_json()
         if resume and ckpt is not None and ckpt.exists():
             payload = load_checkpoint(ckpt)
-            if payload["config"] != config_text:
+            saved_outline = payload.get("outline")
+            same_outline = saved_outline is not None and np.array_equal(
+                saved_outline, self.outline.prims
+            )
+            if payload["config"] != config_text or not same_outline:
                 raise CheckpointError(
                     f"checkpoint {ckpt} belongs to a different configuration; use the same "
                     "flags as the interrupted run, or delete the checkpoint"
                 )
-            plan, recorders = payload["plan"], payload["recorders"]
+            plan = payload["plan"]
+            recorders = self._restored_recorders(plan, payload["recorders"])
             sim = self._restore(payload["sim"])
         else:
             settle_wall = SETTLE_CHECKPOINT_WALL
@@ -321,8 +397,8 @@ class DragExperiment:
                 settle_wall = min(checkpoint_wall, SETTLE_CHECKPOINT_WALL)
             sim, bed, surface = self.prepare(settle_wall)
             sim.take_intruder_sums()  # discard what the relaxation accumulated
-            ex, ey, _, _ = motion_axes(cfg)
-            sim.set_intruder_velocity(cfg.drag.speed * ex, cfg.drag.speed * ey)
+            motion, velocity = motion_from_config(cfg, self.outline)
+            sim.set_motion(motion, velocity, cfg.drag.spin)
             plan = self.plan(sim, bed, surface)
             recorders = self.recorders(plan)
         every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
@@ -332,10 +408,15 @@ class DragExperiment:
             progress = self.progress
             report = every * max(steps // (200 * every), 1)
             sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
-        guard = _Checkpointer(ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall)
+        guard = _Checkpointer(
+            ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall,
+            outline=self.outline.prims,
+        )  # fmt: skip
         sim.attach(guard, every, origin)
+        if cfg.drag.motion != "velocity":
+            sim.attach(_TravelLimit(cfg), every, origin)
         wall_drag = time.perf_counter()
-        with guard.signals():
+        with guard.signals(), contextlib.suppress(_TravelDone):
             sim.run(origin + steps - sim.step)
         wall_drag = time.perf_counter() - wall_drag
         sim.detach_all()
@@ -352,12 +433,23 @@ class DragExperiment:
                 ckpt.unlink()
         return RunResult(dataset=ds, summary=summary, path=path)
 
-    def _dataset(self, recorders: dict[str, Any]) -> xr.Dataset:
-        """The result dataset from the recorders (see the result schema in the README)."""
-        forces, flow, snaps = recorders["forces"], recorders["flow"], recorders["snaps"]
-        ds = xr.merge([forces.dataset(), flow.dataset(), snaps.dataset()], combine_attrs="override")
+    def _dataset(self, recorders: dict[str, Recorder]) -> xr.Dataset:
+        """The result dataset: every recorder's variables merged (see the README's schema)."""
+        parts: list[xr.Dataset] = []
+        owner: dict[str, str] = {}
+        for name, rec in recorders.items():
+            part = rec.dataset()
+            if not isinstance(part, xr.Dataset):
+                raise TypeError(f"recorder {name!r}.dataset() must return an xarray.Dataset")
+            for var in part.data_vars:
+                if var in owner:
+                    raise ValueError(
+                        f"recorders {owner[var]!r} and {name!r} both write the variable {var!r}"
+                    )
+                owner[str(var)] = name
+            parts.append(part)
+        ds = xr.merge(parts, combine_attrs="drop_conflicts")
         ds = project_forces(ds, self.cfg)
-        ds.attrs = {"field_samples": flow.samples}
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
         pts = self.outline.boundary_points(200)
@@ -375,7 +467,21 @@ class DragExperiment:
             out[f"{name}_mean"] = float(mean)
             out[f"{name}_sem"] = float(sem)
         m_small = min(cfg.grains.masses)
-        surface, iy, steps = plan["surface"], plan["iy"], plan["steps"]
+        surface, iy = plan["surface"], plan["iy"]
+        steps = sim.step - plan["start_step"]  # fewer than planned if the travel ran out
+        vx, vy, omega = sim.intruder_velocity
+        x_end, y_end = sim.intruder_position
+        out.update(
+            motion=cfg.drag.motion,
+            x_intruder=x_end,
+            y_intruder=y_end,
+            angle=sim.intruder_angle,
+            omega=omega,
+            intruder_mass=float(sim.motion.mass),
+            intruder_inertia=float(sim.motion.inertia),
+        )
+        if cfg.drag.motion == "free":
+            out.update(free_measures(ds, self.outline, surface, cfg.drag.stop_speed))
         out.update(
             shape=cfg.intruder.shape,
             speed=cfg.drag.speed,
@@ -398,6 +504,8 @@ class DragExperiment:
             cpu_s=float(cpu),
             drag_wall_s=float(wall_drag),
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
+            far_field=cfg.numerics.far_field,
+            **sim.far_field_stats(plan.get("far_field_start")),
             output=None,
         )
         return out
@@ -415,7 +523,60 @@ class DragExperiment:
                 continue
             attrs[key] = int(value) if isinstance(value, bool) else value
         attrs.update({f"config.{k}": v for k, v in flatten_for_attrs(self.cfg).items()})
+        if self.custom_outline:
+            attrs["intruder_outline"] = f"custom ({self.outline.name})"
+        if self.bed_source is not None:
+            attrs["bed_source"] = self.bed_source
         return attrs
+
+
+class _TravelDone(Exception):
+    """The intruder of a force, spring or free run reached the end of its allowed travel."""
+
+
+class _TravelLimit:
+    """Observer ending a responding intruder's run before it leaves the travel window."""
+
+    def __init__(self, cfg: RunConfig) -> None:
+        half = 0.5 * cfg.intruder.diameter
+        self.x_min = half
+        self.x_max = cfg.resolved_start_x() + cfg.resolved_travel()
+
+    def __call__(self, sim: Simulation) -> None:
+        x = sim.intruder_position[0]
+        if not self.x_min < x < self.x_max:
+            raise _TravelDone
+
+
+def free_measures(ds: xr.Dataset, outline: Outline, surface: float, stop_speed: float) -> dict:
+    """Penetration, stopping time and impact speed of a free run, from its time series.
+
+    ``penetration``: the deepest the outline's lowest point went below ``surface`` (m);
+    ``impact_speed``: the intruder's speed at the first sample with a grain contact;
+    ``stop_time``: time from that sample to the first sample after which the speed (and
+    ``|omega| * bounding radius``) stays below ``stop_speed`` (NaN if it never comes to rest).
+    """
+    x = ds["x_intruder"].values
+    y = ds["y_intruder"].values
+    ang = ds["angle"].values
+    low = np.array([lowest_point(outline, a, b, c) for a, b, c in zip(x, y, ang, strict=True)])
+    speed = np.hypot(ds["vx_intruder"].values, ds["vy_intruder"].values)
+    moving = np.maximum(speed, np.abs(ds["omega"].values) * outline.bounding_radius)
+    t = ds["time"].values
+    touched = np.flatnonzero(ds["contacts"].values > 0)
+    out = {
+        "penetration": float(surface - low.min()) if low.size else math.nan,
+        "impact_speed": math.nan,
+        "stop_time": math.nan,
+    }
+    if touched.size:
+        k0 = int(touched[0])
+        out["impact_speed"] = float(speed[k0])
+        above = np.flatnonzero(moving >= stop_speed)
+        k1 = int(above[-1]) + 1 if above.size else 0
+        if k1 < t.size:
+            out["stop_time"] = float(t[max(k1, k0)] - t[k0])
+    return out
 
 
 class RunInterrupted(RuntimeError):
@@ -429,7 +590,9 @@ class RunInterrupted(RuntimeError):
 class _Checkpointer:
     """Observer writing checkpoints on a step or wall-time cadence and on SIGTERM/SIGINT."""
 
-    def __init__(self, path, plan, recorders, config_text, every_steps, every_wall) -> None:
+    def __init__(
+        self, path, plan, recorders, config_text, every_steps, every_wall, *, outline=None
+    ) -> None:
         self.path = path
         self.plan = plan
         self.recorders = recorders
@@ -439,14 +602,20 @@ class _Checkpointer:
         self.last_step: int | None = None
         self.last_wall = time.monotonic()
         self.signum: int | None = None
+        self.outline: np.ndarray | None = outline  # the intruder's prims, checked on resume
 
     def write(self, sim: Simulation) -> None:
         save_checkpoint(
             self.path,
             {
                 "config": self.config_text,
+                "outline": self.outline,
                 "plan": self.plan,
-                "recorders": self.recorders,
+                "recorders": {
+                    name: rec.state_dict()
+                    for name, rec in self.recorders.items()
+                    if callable(getattr(rec, "state_dict", None))
+                },
                 "sim": sim.get_state(),
             },
         )
@@ -515,54 +684,52 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "cpu_s",
         "drag_wall_s",
         "particle_steps_per_s",
+        "far_field",
+        "moving_fraction_mean",
+        "frozen_events",
+        "wake_events",
+        "wake_rebuilds",
         "output",
+        "motion",
+        "x_intruder",
+        "y_intruder",
+        "angle",
+        "omega",
+        "intruder_mass",
+        "intruder_inertia",
+        "penetration",
+        "impact_speed",
+        "stop_time",
     ]
-    return {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+    out = {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+    if "bed_from_cache" in out:  # NetCDF stores the boolean as 0/1
+        out["bed_from_cache"] = bool(out["bed_from_cache"])
+    return out
 
 
 def _plain(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def config_from_overrides(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
-    """A RunConfig from flat names (``speed``, ``depth``, ``shape``, ``grains``, ``width``,
-    ``travel``, ``seed``, ``threads``, ...) or dotted ``section.name`` keys."""
-    data = base.model_dump() if base is not None else {}
-    aliases = {
-        "speed": "drag.speed",
-        "depth": "drag.depth",
-        "travel": "drag.travel",
-        "start_x": "drag.start_x",
-        "shape": "intruder.shape",
-        "diameter": "intruder.diameter",
-        "grains": "bed.grains",
-        "seed": "bed.seed",
-        "width": "container.width",
-        "threads": "numerics.threads",
-        "dt": "numerics.dt",
-    }
-    for key, value in overrides.items():
-        if value is None:
-            continue
-        dotted = aliases.get(key, key)
-        if "." not in dotted:
-            raise ValueError(
-                f"unknown run parameter {key!r}; use one of {sorted(aliases)} or section.name"
-            )
-        section, name = dotted.split(".", 1)
-        data.setdefault(section, {})[name] = value
-    return RunConfig.model_validate(data)
-
-
 def run(
     cfg: RunConfig | None = None,
     *,
-    out: str | os.PathLike | None = None,
-    cache: str | os.PathLike | None = None,
+    out: str | os.PathLike[str] | None = None,
+    cache: str | os.PathLike[str] | None = None,
     progress: Progress | None = None,
     resume: bool = False,
+    observers: Sequence[Recorder] = (),
+    bed: BedSource | None = None,
+    outline: Outline | None = None,
     **overrides: Any,
 ) -> RunResult:
-    """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``."""
+    """Run one drag experiment: ``graindrag.run(speed="103 cm/s", depth="3.75 cm", ...)``.
+
+    ``overrides`` are flat names (``speed``, ``depth``, ``shape``, ``diameter``, ``grains``,
+    ``width``, ``travel``, ``seed``, ``threads``, ``dt``) or ``section.name`` keys, over
+    ``cfg``. ``observers``, ``bed`` and ``outline``: see :class:`DragExperiment`.
+    """
     cfg = config_from_overrides(cfg, **overrides) if overrides or cfg is None else cfg
-    return DragExperiment(cfg, cache=cache, progress=progress).run(out, resume=resume)
+    exp = DragExperiment(cfg, cache=cache, progress=progress, observers=observers, bed=bed,
+                         outline=outline)  # fmt: skip
+    return exp.run(out, resume=resume)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from .backend import engine_for
 from .config import Contact, Numerics
 from .kernels import contact as law
 from .kernels import engine
@@ -33,6 +34,10 @@ from .kernels.layout import (
     D_I,
     D_J,
     D_VALUE,
+    I_ANCHOR_X,
+    I_ANCHOR_Y,
+    I_ANGLE,
+    I_OMEGA,
     I_VX,
     I_VY,
     I_X,
@@ -40,15 +45,23 @@ from .kernels.layout import (
     N_ACC,
     N_DIAG,
     N_FRC,
+    N_FZ,
     N_G,
     N_IST,
     N_PROF,
     N_STATS,
     OK,
     OVERLAP_BLOWUP,
+    S_FREEZES,
+    S_MOVING_SUM,
+    S_NM,
+    S_STEPS,
+    S_WAKE_REBUILDS,
+    S_WAKES,
     X,
     Y,
 )
+from .motion import Motion
 from .physics import hertz_contact_time
 from .state import GrainState
 
@@ -117,6 +130,10 @@ class Simulation:
         intruder_velocity: tuple[float, float] = (0.0, 0.0),
         numerics: Numerics | None = None,
         profile_bins: int = 36,
+        motion: Motion | None = None,
+        dt_speed: float | None = None,
+        intruder_angle: float = 0.0,
+        intruder_spin: float = 0.0,
     ) -> None:
         contact = contact or Contact()
         numerics = numerics or Numerics()
@@ -129,7 +146,10 @@ class Simulation:
         if not (math.isfinite(gravity) and gravity >= 0):
             raise ValueError(f"gravity must be >= 0 m/s^2, got {gravity}")
         m_min = float(state.mass.min())
-        check_dt(dt, m_min, contact.kappa, numerics.dt_speed or 1.0)
+        # the guard takes t_c at the speed the step rule used (experiment.dt_speed), so the two
+        # agree; a bare Simulation falls back to numerics.dt_speed or 1 m/s
+        self.dt_speed = dt_speed or numerics.dt_speed or 1.0
+        check_dt(dt, m_min, contact.kappa, self.dt_speed)
         if contact.friction == "regularized":
             # the slip of two equal disks relaxes as u <- u (1 - gamma_t dt k) with
             # k = 2/m + 2 r^2/I = 6/m; the explicit update is monotone only for gamma_t dt k < 1
@@ -147,11 +167,13 @@ class Simulation:
         n = state.n
         self.frc = np.zeros((N_FRC, n))
         self.rows = np.zeros((n, N_G))  # the engine's per-grain working copy (not state)
+        self.fz = np.zeros((n, N_FZ))  # frozen-far-field rows, in the rows' order
         self.ref = np.zeros((2, n))
         self.pairs = np.zeros((2, 6 * max(n, 1)), dtype=np.int32)  # flat half list (i, j)
         self.seg = np.zeros((self.threads, 2), dtype=np.int64)  # each chunk's pair range
         self.buf = np.zeros((self.threads, N_FRC, n))  # per-chunk halo buffers, kept zero
         self.stats = np.zeros(N_STATS, dtype=np.int64)
+        self.stats[S_NM] = n
         self.diag = np.zeros(N_DIAG)
         self.acc = np.zeros(N_ACC)
         if intruder is not None:
@@ -165,6 +187,11 @@ class Simulation:
         self.ist = np.zeros(N_IST)
         self.ist[I_X], self.ist[I_Y] = intruder_position
         self.ist[I_VX], self.ist[I_VY] = intruder_velocity
+        self.ist[I_ANGLE] = intruder_angle
+        self.ist[I_OMEGA] = intruder_spin
+        self.motion = motion if motion is not None else Motion()
+        self.mpar = self.motion.vector()
+        self.ist[I_ANCHOR_X], self.ist[I_ANCHOR_Y] = intruder_position
         self.cp = self._contact_table(contact)
         self.opt = np.zeros(engine.N_OPT, dtype=np.int64)
         self.opt[engine.OPT_CLAMP] = int(contact.clamp_attractive)
@@ -173,6 +200,7 @@ class Simulation:
         )
         self.opt[engine.OPT_WALLS] = int(width is not None)
         self.opt[engine.OPT_INTRUDER] = int(intruder is not None)
+        self.opt[engine.OPT_FROZEN] = int(numerics.far_field == "frozen")
         self.par = np.zeros(engine.N_PAR)
         self.par[engine.PAR_DT] = self.dt
         self.par[engine.PAR_G] = self.gravity
@@ -183,8 +211,15 @@ class Simulation:
         self.par[engine.PAR_IREACH] = intruder.bounding_radius if intruder is not None else 0.0
         self.par[engine.PAR_MAX_OVERLAP] = numerics.max_overlap
         self.par[engine.PAR_MAX_SPEED] = numerics.max_speed
+        self.par[engine.PAR_FZ_RADIUS] = numerics.frozen_radius
+        self.par[engine.PAR_FZ_SPEED] = numerics.freeze_speed
+        self.par[engine.PAR_FZ_WAKE] = numerics.wake_fraction
+        self.par[engine.PAR_FZ_EVERY] = max(round(numerics.freeze_interval / self.dt), 1)
+        if numerics.far_field == "frozen":
+            self._check_frozen(numerics, contact)
         self._observers: list[_Scheduled] = []
         self._fresh = True
+        self._engine_advance = engine_for(numerics)
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -205,6 +240,24 @@ class Simulation:
             cp[row, law.MU] = mu
             cp[row, law.GAMMA_T] = c.gamma_t
         return cp
+
+    def _check_frozen(self, numerics: Numerics, contact: Contact) -> None:
+        """The frozen far field's parameters must keep frozen grains off the intruder and
+        above the friction chatter (see kernels/farfield.py)."""
+        least = self.par[engine.PAR_IREACH] + numerics.intruder_skin + 4 * self.par[
+            engine.PAR_R_MAX
+        ] + numerics.skin
+        if numerics.frozen_radius < least:
+            raise ValueError(
+                f"numerics.frozen_radius={numerics.frozen_radius:g} m must be >= {least:.3g} m "
+                "(intruder reach + numerics.intruder_skin + two grain diameters + skin)"
+            )
+        mu = max(contact.mu_grain, contact.mu_wall or 0.0)
+        if numerics.wake_fraction <= 2 * mu:
+            raise ValueError(
+                f"numerics.wake_fraction={numerics.wake_fraction:g} must be > 2 mu = {2 * mu:g}:"
+                " resting Coulomb contacts chatter by up to 2 mu F_n and would wake every grain"
+            )
 
     @staticmethod
     def _check_inside(state: GrainState, width: float | None) -> None:
@@ -236,7 +289,9 @@ class Simulation:
             self.state.copy(), dt=self.dt, contact=self.contact, gravity=self.gravity,
             width=self.width, intruder=self.intruder, intruder_position=self.intruder_position,
             intruder_velocity=intruder_velocity if intruder_velocity is not None else velocity,
-            numerics=numerics, profile_bins=self.prof.shape[0],
+            numerics=numerics, profile_bins=self.prof.shape[0], motion=self.motion,
+            intruder_angle=float(self.ist[I_ANGLE]), intruder_spin=float(self.ist[I_OMEGA]),
+            dt_speed=self.dt_speed,
         )  # fmt: skip
 
     def invalidate(self) -> None:
@@ -277,10 +332,11 @@ class Simulation:
         numba.set_num_threads(self.threads)
         init = self._fresh
         self._fresh = False
-        status, done, self.pairs = engine.advance(
+        status, done, self.pairs = self._engine_advance(
             self.state.dyn,
             self.state.prop,
             self.rows,
+            self.fz,
             self.frc,
             self.state.ids,
             self.ref,
@@ -299,6 +355,7 @@ class Simulation:
             self.diag,
             nsteps,
             init,
+            self.mpar,
         )
         self.step += done
         self.time = self.step * self.dt  # not a running sum: independent of how runs split
@@ -328,7 +385,8 @@ class Simulation:
 
     # ----------------------------------------------------------------- exact checkpoints
     _STATE_ARRAYS = (
-        "frc", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
+        "frc", "fz", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
+        "mpar",
     )  # fmt: skip
 
     def get_state(self) -> dict[str, object]:
@@ -352,7 +410,11 @@ class Simulation:
                 f"{self.threads}: bitwise continuation needs the same numerics.threads"
             )
         for name in self._STATE_ARRAYS:
+            if name == "mpar" and name not in saved:
+                continue  # checkpoint from before the motion modes: prescribed velocity
             setattr(self, name, np.array(saved[name], copy=True))
+        if self.ist.size < N_IST:  # idem: the appended rigid-body fields start at zero
+            self.ist = np.concatenate([self.ist, np.zeros(N_IST - self.ist.size)])
         self.state.dyn = np.array(saved["dyn"], copy=True)
         self.state.prop = np.array(saved["prop"], copy=True)
         self.state.ids = np.array(saved["ids"], copy=True)
@@ -369,6 +431,30 @@ class Simulation:
         self.ist[I_VX] = vx
         self.ist[I_VY] = vy
 
+    def set_motion(
+        self, motion: Motion, velocity: tuple[float, float] | None = None, spin: float = 0.0
+    ) -> None:
+        """Switch the intruder's motion mode from now on (e.g. after the bed relaxation).
+
+        The spring's far end starts at the intruder's reference point (zero initial load);
+        ``velocity`` and ``spin`` are the initial (free dofs) or prescribed (locked) values.
+        """
+        self.motion = motion
+        self.mpar = motion.vector()
+        if velocity is not None:
+            self.set_intruder_velocity(*velocity)
+        self.ist[I_OMEGA] = spin
+        self.ist[I_ANCHOR_X], self.ist[I_ANCHOR_Y] = self.intruder_position
+
+    @property
+    def intruder_angle(self) -> float:
+        return float(self.ist[I_ANGLE])
+
+    @property
+    def intruder_velocity(self) -> tuple[float, float, float]:
+        """(vx, vy, omega) of the intruder, synchronised with the positions."""
+        return float(self.ist[I_VX]), float(self.ist[I_VY]), float(self.ist[I_OMEGA])
+
     def take_intruder_sums(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Copies of the intruder accumulators (totals, faces, angular bins); then zeroed."""
         out = (self.acc.copy(), self.faces.copy(), self.prof.copy())
@@ -380,6 +466,10 @@ class Simulation:
     def _ensure_lists(self) -> None:
         if self._fresh:
             self._advance(0)
+        if self.numerics.backend != "cpu":  # that engine keeps its own list: make a CPU one
+            from .backend import cpu_lists
+
+            self.pairs, self.seg = cpu_lists(self)
 
     def potential_energy(self) -> float:
         """Gravity plus Hertz energy in grain and wall contacts (intruder contacts excluded)."""
@@ -414,6 +504,35 @@ class Simulation:
     @property
     def rebuilds(self) -> int:
         return int(self.stats[0])
+
+    @property
+    def moving(self) -> int:
+        """Grains integrated now (all of them unless the far field is frozen)."""
+        return int(self.stats[S_NM])
+
+    def far_field_counters(self) -> list[int]:
+        """Raw counters (steps, moving-grain steps, freezes, wakes, wake rebuilds), to
+        measure a phase with :meth:`far_field_stats`."""
+        st = self.stats
+        return [int(st[k]) for k in (S_STEPS, S_MOVING_SUM, S_FREEZES, S_WAKES, S_WAKE_REBUILDS)]
+
+    def far_field_stats(self, since: list[int] | None = None) -> dict[str, float]:
+        """Moving fraction averaged over the steps (since ``since``, a
+        :meth:`far_field_counters` snapshot), grains frozen and woken."""
+        now = self.far_field_counters()
+        if since is not None:
+            now = [a - b for a, b in zip(now, since, strict=True)]
+        steps, moving, frozen, woken, rebuilds = now
+        return {
+            "moving_fraction_mean": float(moving) / (max(steps, 1) * self.state.n),
+            "frozen_events": frozen,
+            "wake_events": woken,
+            "wake_rebuilds": rebuilds,
+        }
+
+    def frozen_mask(self) -> np.ndarray:
+        """True for the frozen grains, in the state's (memory) order."""
+        return self.fz[:, 0] != 0.0
 
 
 def default_threads_env() -> int | None:

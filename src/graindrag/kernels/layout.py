@@ -46,12 +46,20 @@ I_VY = 3
 I_XREF = 4  # position when the intruder candidate list was built
 I_YREF = 5
 I_DISP0 = 6  # grains' max displacement (since the grain list build) at that moment
-N_IST = 7
+# rigid-body motion (kernels/motion.py), appended
+I_ANGLE = 7  # rotation of the outline from its body frame, CCW (rad)
+I_OMEGA = 8  # angular velocity (rad/s)
+I_FX = 9  # contact force of the grains on the intruder at the current step (not summed)
+I_FY = 10
+I_TQ = 11  # contact torque about the reference point at the current step
+I_ANCHOR_X = 12  # far end of the pulling spring (spring mode)
+I_ANCHOR_Y = 13
+N_IST = 14
 
 # acc: intruder force accumulators, summed over the steps since the last reset
 A_FX = 0  # total force exerted by the grains on the intruder
 A_FY = 1
-A_TQ = 2  # torque about the reference point (the intruder does not rotate)
+A_TQ = 2  # torque about the reference point (CCW > 0)
 A_N = 3  # contact count
 A_FX_TOP = 4  # contact point above the horizontal line through the reference point
 A_FY_TOP = 5
@@ -73,7 +81,25 @@ S_REBUILDS = 0
 S_INTRUDER_REBUILDS = 1
 S_CAPACITY = 2  # slots of the flat pair list (grows on overflow)
 S_STEPS = 3
-N_STATS = 4
+S_NM = 4  # moving grains (all of them unless the far field is frozen): memory rows [0, nm)
+S_MOVING_SUM = 5  # sum over steps of the moving grains
+S_WAKES = 6  # grains woken
+S_FREEZES = 7  # grains frozen
+S_FREEZE_CHECKS = 8
+S_LAST_FREEZE = 9  # step (S_STEPS) of the last freeze check
+S_WAKE_REBUILDS = 10  # rebuilds forced by wakes
+N_STATS = 11
+
+# fz: (N, N_FZ) frozen-far-field rows, permuted with the grain rows (kernels/farfield.py)
+FZ_FLAG = 0  # 0 moving, 1 frozen, 2 frozen with its reference force pending, 3/4 transient
+FZ_RX = 1  # reference net contact force (frozen)
+FZ_RY = 2
+FZ_S = 3  # load scale m g + sum of elastic contact forces when it froze
+FZ_HX = 4  # held force: elastic forces of frozen neighbours and walls
+FZ_HY = 5
+FZ_PX = 6  # position at the last freeze check (mean speed)
+FZ_PY = 7
+N_FZ = 8
 
 # diag: float64 diagnostics of a failure
 D_STEP = 0  # step index within the advance call

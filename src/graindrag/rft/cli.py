@@ -113,7 +113,7 @@ def predict_cmd(
     json_: Annotated[bool, Opt("--json", help="print one JSON line")] = False,
 ) -> None:
     """RFT drag and lift (N, SI) of any shape, with the profile against phi."""
-    from ..cli import InputError, build_config, load_toml, parse_sets
+    from ..configure import InputError, build_config, load_toml, parse_sets
     from ..experiment import motion_axes, outline_from_config
     from .integrate import generic_table, predict
 

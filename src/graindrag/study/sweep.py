@@ -55,6 +55,7 @@ __all__ = [
     "config_mismatch",
     "plan",
     "run_done",
+    "run_states",
     "run_task",
     "settle_task",
     "sweep",
@@ -67,7 +68,8 @@ SETTLE_PREFIX = "settle-"
 #: Retries of a task that raised (a worker that dies is rescheduled independently of this).
 DEFAULT_RETRIES = 2
 #: Keys whose stored and requested values may differ without making a run stale.
-IGNORED_CONFIG_KEYS: frozenset[str] = frozenset()
+# the engine that made a run does not make it another run: GPU and CPU files count alike
+IGNORED_CONFIG_KEYS: frozenset[str] = frozenset({"numerics.backend"})
 
 
 @dataclass
@@ -176,6 +178,25 @@ def plan(spec: StudySpec, out: Path) -> list[RunTask]:
         RunTask(point=p, config=cfg, path=runs / run_name(p), cost=estimated_cost(cfg))
         for p, cfg in zip(spec.points(), configs, strict=True)
     ]
+
+
+def run_states(spec: StudySpec, out: Path) -> list[tuple[RunTask, str, str | None]]:
+    """Each planned run with its state and a note: ``done`` (a complete file of this config),
+    ``partial`` (a checkpoint or an incomplete file: the next sweep continues or redoes it)
+    or ``missing`` (no file, or one of another config, which the next sweep redoes)."""
+    from ..checkpoint import checkpoint_path
+
+    states: list[tuple[RunTask, str, str | None]] = []
+    for task in plan(spec, out):
+        if run_done(task.path, task.config):
+            states.append((task, "done", None))
+        elif checkpoint_path(task.path).exists():
+            states.append((task, "partial", "checkpoint present"))
+        elif task.path.exists() and not is_complete(task.path):
+            states.append((task, "partial", "incomplete or corrupt file"))
+        else:
+            states.append((task, "missing", redo_reason(task.path, task.config)))
+    return states
 
 
 def bed_group(cfg: RunConfig) -> str:
@@ -347,6 +368,7 @@ def sweep(
     progress: bool = False,
     report: Reporter | None = None,
     runner: Callable[..., dict[str, Any]] = run_task,
+    batch: int | None = None,
 ) -> SweepSummary:
     """Run every run of ``spec`` not yet done into ``out``; returns what was done.
 
@@ -355,6 +377,8 @@ def sweep(
     closed at the end. ``cache`` defaults to ``out/beds``. ``progress`` draws a rich progress
     bar on stderr; ``report`` receives one-line notes (dashboard link, failures). ``runner``
     replaces :func:`run_task` (same signature), e.g. to inject faults in tests.
+    ``batch``: run on this process's GPU instead of Dask, up to ``batch`` runs at a time in
+    one batched engine (every run needs ``numerics.backend="cuda"``; see :func:`_run_batched`).
     """
     t0 = time.perf_counter()
     note = report or (lambda text: None)
@@ -377,6 +401,10 @@ def sweep(
         summary.wall_s = time.perf_counter() - t0
         return summary
     todo.sort(key=lambda t: -t.cost)  # longest first
+    if batch is not None:
+        _run_batched(todo, cache_path, batch, summary, progress, note, runner)
+        summary.wall_s = time.perf_counter() - t0
+        return summary
     from distributed import as_completed
 
     own = client is None
@@ -431,6 +459,64 @@ def sweep(
     return summary
 
 
+def _run_batched(
+    todo: list[RunTask],
+    cache_path: str,
+    batch: int,
+    summary: SweepSummary,
+    progress: bool,
+    note: Reporter,
+    runner: Callable[..., dict[str, Any]],
+) -> None:
+    """The runs as threads of this process, their GPU steps batched (:class:`..batch.Broker`).
+
+    Up to ``batch`` runs go at once, each in its own thread doing exactly what a Dask worker
+    does (:func:`settle_task` for each bed first, then :func:`run_task`: the usual per-run
+    result files, so the study stays resumable and mixes with CPU-made files); every engine
+    call of the running threads is gathered into one batch. A finished run's slot is taken by
+    the next one (longest first).
+    """
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from ..batch import Broker
+
+    if batch < 1:
+        raise ValueError(f"batch must be >= 1 run, got {batch}")
+    for t in todo:
+        if t.config.numerics.backend != "cuda":
+            raise ValueError(
+                f"batch={batch} runs on the GPU: every run needs numerics.backend='cuda', "
+                f"{t.name} has {t.config.numerics.backend!r} (--backend cuda)"
+            )
+    broker = Broker()
+
+    def joined(fn: Callable[..., Any], *args: Any) -> Any:
+        broker.join()
+        try:
+            return fn(*args)
+        finally:
+            broker.leave()
+
+    beds = {bed_group(t.config): t for t in todo}
+    with ThreadPoolExecutor(max_workers=batch, thread_name_prefix="graindrag-gpu") as pool:
+        broker.reserve(min(batch, len(beds)))
+        for fut in [
+            pool.submit(joined, settle_task, t.config.model_dump(), cache_path)
+            for t in beds.values()
+        ]:
+            try:
+                fut.result()
+            except Exception as exc:  # the runs of that bed then fail with the reason
+                note(f"settling failed: {type(exc).__name__}: {exc}")
+        broker.reserve(min(batch, len(todo)))
+        futures = {
+            pool.submit(joined, runner, t.config.model_dump(), str(t.path), cache_path): t
+            for t in todo
+        }
+        _collect(as_completed(futures), futures, summary, progress, note)
+    note(f"gpu: {broker.batches} batched engine calls, up to {broker.largest} runs each")
+
+
 def _quiet_shutdown() -> None:
     """Silence Dask's and tornado's logs while an interrupted sweep tears its cluster down:
     the cancellation of runs in flight is intended, its tracebacks tell the user nothing."""
@@ -483,4 +569,5 @@ def _collect(
                 summary.failed[task.name] = str(record.get("error"))
                 note(f"run {task.name} failed: {record.get('error')}")
             bar.update(tid, advance=task.cost, done=str(finished))
-            fut.release()
+            if hasattr(fut, "release"):  # a Dask future (not a thread's, see _run_batched)
+                fut.release()
