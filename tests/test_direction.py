@@ -107,3 +107,13 @@ def test_plate_pushed_down_feels_an_upward_resisting_force() -> None:
     assert s["drag_mean"] > 5 * s["drag_sem"] > 0
     # mirror symmetry of a horizontal plate moving down: |lift| well below the drag
     assert abs(s["lift_mean"]) < 0.3 * s["drag_mean"]
+
+
+def test_direction_is_refused_outside_the_velocity_mode() -> None:
+    with pytest.raises(ValidationError, match="drag.direction"):
+        RunConfig.model_validate(
+            {
+                "drag": {"direction": 0.5, "motion": "force", "force": 0.1, "travel": 0.1},
+                "container": {"width": 0.5},
+            }  # fmt: skip
+        )
