@@ -426,7 +426,8 @@ class RunConfig(Section):
         if start + half >= width:
             raise ValueError(
                 f"drag.start_x={start:g} m puts the intruder into the right wall: it must be "
-                f"< {width - half:g} m for container.width={width:g} m"
+                f"< {width - half:g} m for container.width={width:g} m and intruder.diameter="
+                f"{2 * half:g} m"
             )
         step = travel * math.cos(self.drag.direction)  # == travel for direction 0
         auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
