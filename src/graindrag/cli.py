@@ -128,7 +128,7 @@ Opt = typer.Option
 @app.command()
 def run(
     shape: Annotated[
-        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon")
+        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon, plate")
     ] = None,
     diameter: Annotated[
         str | None, Opt(help='intruder diameter, e.g. "2.54 cm" (reference length of every shape)')
@@ -457,6 +457,16 @@ def _register_study_commands() -> None:
 
 
 _register_study_commands()
+
+
+def _register_rft_commands() -> None:
+    """The ``rft`` group (calibrate, predict) lives in :mod:`graindrag.rft.cli`."""
+    from .rft.cli import register
+
+    register(app)
+
+
+_register_rft_commands()
 
 
 def main() -> None:  # pragma: no cover - console entry

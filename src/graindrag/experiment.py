@@ -1,9 +1,12 @@
 """One drag run, end to end: bed -> intruder placement -> drag -> measurements -> result file.
 
-The intruder starts at ``x = drag.start_x`` (default 1.5 d_I) and ``y = surface - depth``
-(see :mod:`graindrag.bed` for the surface and the insertion procedure), then moves at the
-constant speed ``drag.speed`` along +x, without rotating, for ``drag.travel`` (default
-270 d_small). Time averages exclude the first ``measure.transient`` of travel and carry a
+The intruder starts at ``x = drag.start_x`` (default 1.5 d_I from the wall it leaves) and
+``y = surface - depth`` (see :mod:`graindrag.bed` for the surface and the insertion
+procedure), then moves at the constant speed ``drag.speed`` in the direction
+``drag.direction`` (default +x), without rotating, for ``drag.travel`` (default
+270 d_small). Drag is the force component opposite to the velocity, lift the component along
+the velocity turned by +90 deg (for the default +x motion: the vertical force, up > 0); see
+:func:`motion_axes`. Time averages exclude the first ``measure.transient`` of travel and carry a
 standard error from block averaging (``measure.block_count`` blocks).
 """
 
@@ -31,6 +34,7 @@ from .bed import (
     SettledBed,
     carve,
     check_depth,
+    depth_limits,
     free_surface_height,
     load_bed,
     settled_bed,
@@ -43,7 +47,7 @@ from .intruder import Outline, make_outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
 from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
 from .measure.protocol import check_recorder
-from .motion import lowest_point, motion_from_config, run_steps
+from .motion import lowest_point, motion_axes, motion_from_config, run_steps
 from .physics import froude, hertz_contact_time
 from .simulation import Simulation, auto_dt, check_dt
 from .state import GrainState
@@ -63,7 +67,52 @@ def outline_from_config(cfg: RunConfig) -> Outline:
         return make_outline(
             "ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack
         )
+    if it.shape == "plate":
+        return make_outline(
+            "plate",
+            length=it.plate_length,
+            thickness=it.plate_thickness,
+            angle_of_attack=it.angle_of_attack,
+        )
     return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
+
+
+def check_path_depth(cfg: RunConfig, outline: Outline, surface: float) -> None:
+    """Refuse a path whose END leaves the bed: the depth there must be in the start's range."""
+    if cfg.drag.direction == 0.0:
+        return
+    lo, hi = depth_limits(cfg, outline, surface)
+    end = cfg.drag.depth - cfg.resolved_travel() * math.sin(cfg.drag.direction)
+    if not lo < end <= hi:
+        raise BedError(
+            f"drag.travel={cfg.resolved_travel():g} m in drag.direction="
+            f"{cfg.drag.direction:g} rad from drag.depth={cfg.drag.depth:g} m ends at depth "
+            f"{end:.4g} m, outside ({lo:g}, {hi:.4g}] m: the intruder would leave the bed "
+            "(shorten drag.travel, or change the depth)"
+        )
+
+
+def project_forces(ds: xr.Dataset, cfg: RunConfig) -> xr.Dataset:
+    """Turn the recorder's (-F_x, F_y) variables into (drag, lift) along the motion axes.
+
+    The recorder stores drag = -F_x and lift = F_y, which are the drag and lift of the
+    default +x motion; any other direction gets them rotated here (and its displacement
+    measured along the path). Direction 0 returns ``ds`` untouched (bitwise).
+    """
+    if cfg.drag.direction == 0.0:
+        return ds
+    ex, ey, lx, ly = motion_axes(cfg)
+    pairs = [("drag", "lift"), ("drag_top", "lift_top"), ("drag_bottom", "lift_bottom")]
+    pairs += [("face_drag", "face_lift"), ("profile_drag", "profile_lift")]
+    for d_name, l_name in pairs:
+        fx, fy = -ds[d_name].values, ds[l_name].values
+        ds[d_name].values = -(fx * ex + fy * ey)
+        ds[l_name].values = fx * lx + fy * ly
+    ds["drag"].attrs["long_name"] = "drag (force opposite to V)"
+    ds["lift"].attrs["long_name"] = "lift (force along V turned by +90 deg)"
+    # the prescribed velocity is constant, so the path length is speed * time
+    ds["displacement"].values = cfg.drag.speed * ds["time"].values
+    return ds
 
 
 def dt_speed(cfg: RunConfig) -> float:
@@ -166,8 +215,10 @@ class DragExperiment:
         self.dt = drag_dt(cfg)
         if self.bed is not None:
             check_depth(cfg, self.outline, self.bed.surface_height)
+            check_path_depth(cfg, self.outline, self.bed.surface_height)
         else:
             check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
+            check_path_depth(cfg, self.outline, surface_upper_bound(cfg))
 
     # ------------------------------------------------------------------ phases
     def prepare(
@@ -192,6 +243,7 @@ class DragExperiment:
             )
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height)
+            check_path_depth(cfg, self.outline, base.surface_height)
             state = carve(base.state, self.outline, x0, iy)
             bed = base
         else:
@@ -397,6 +449,7 @@ class DragExperiment:
                 owner[str(var)] = name
             parts.append(part)
         ds = xr.merge(parts, combine_attrs="drop_conflicts")
+        ds = project_forces(ds, self.cfg)
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
         pts = self.outline.boundary_points(200)
@@ -433,6 +486,7 @@ class DragExperiment:
             shape=cfg.intruder.shape,
             speed=cfg.drag.speed,
             depth=cfg.drag.depth,
+            direction=cfg.drag.direction,
             depth_measured=float(surface - iy),
             surface_height=float(surface),
             intruder_y=float(iy),
@@ -612,6 +666,7 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "shape",
         "speed",
         "depth",
+        "direction",
         "depth_measured",
         "surface_height",
         "intruder_y",

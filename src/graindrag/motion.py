@@ -151,6 +151,18 @@ def mass_and_inertia(cfg: RunConfig, outline: Outline) -> tuple[float, float]:
     return float(mass), float(inertia)
 
 
+def motion_axes(cfg: RunConfig) -> tuple[float, float, float, float]:
+    """``(ex, ey, lx, ly)``: the unit velocity (cos g, sin g) and the lift axis (-sin g, cos g).
+
+    The one place that turns ``drag.direction`` g into vectors: in velocity mode the intruder
+    moves with ``speed * e``; drag = -F . e, lift = F . l (see
+    :func:`graindrag.experiment.project_forces`). For g = 0, e = (1, 0), l = (0, 1) exactly.
+    """
+    g = cfg.drag.direction
+    c, s = math.cos(g), math.sin(g)
+    return c, s, -s, c
+
+
 def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[float, float]]:
     """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity."""
     d = cfg.drag
@@ -164,7 +176,8 @@ def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[
     mass, inertia = mass_and_inertia(cfg, outline)
     common = dict(mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder)
     if d.motion == "velocity":
-        return Motion(**common, locks=locks), (d.speed, 0.0)
+        ex, ey, _, _ = motion_axes(cfg)
+        return Motion(**common, locks=locks), (d.speed * ex, d.speed * ey)
     if d.motion == "force":
         return Motion(**common, force=tuple(d.force), locks=locks), (0.0, 0.0)
     if d.motion == "spring":
