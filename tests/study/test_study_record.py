@@ -197,3 +197,21 @@ def test_mixed_numerics_are_refused_with_the_mix_listed(grid_study, tmp_path) ->
     assert text.index("dt_fraction") < text.index("far_field")
     res = CliRunner().invoke(app, ["report", str(study)])
     assert res.exit_code == 2 and "dt_fraction" in res.output
+
+
+def test_a_file_predating_an_option_at_its_default_still_matches(tmp_path: Path) -> None:
+    """Resuming a sweep keeps a run file written before an option existed when the study
+    leaves that option at its default; a non-default value is still a mismatch."""
+    import xarray as xr
+
+    from graindrag.config import RunConfig, flatten_for_attrs
+    from graindrag.study.sweep import ENGINE, config_mismatch
+
+    cfg = RunConfig()
+    attrs = {f"config.{k}": v for k, v in flatten_for_attrs(cfg).items()}
+    del attrs["config.numerics.far_field"]
+    path = tmp_path / "old.nc"
+    xr.Dataset(attrs=attrs).to_netcdf(path, engine=ENGINE)
+    assert config_mismatch(path, cfg) is None
+    frozen = RunConfig.model_validate({"numerics": {"far_field": "frozen"}})
+    assert config_mismatch(path, frozen) == "made without config.numerics.far_field"

@@ -31,6 +31,7 @@ reported and not retried.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import importlib.util
 import json
@@ -141,14 +142,25 @@ def config_mismatch(path: Path, cfg: RunConfig) -> str | None:
     except Exception as exc:
         return f"cannot be read ({type(exc).__name__}: {exc})"
     wanted = flatten_for_attrs(cfg)
+    defaults = _default_attrs()
     for key in sorted((set(stored) | set(wanted)) - IGNORED_CONFIG_KEYS):
         if key not in stored:
+            # an option added after the file was written describes, at its default, the
+            # behaviour the file was made with (the same rule as the report's)
+            if key in defaults and _same_value(defaults[key], wanted[key]):
+                continue
             return f"made without config.{key}"
         if key not in wanted:
             return f"has config.{key}, which this graindrag does not know"
         if not _same_value(stored[key], wanted[key]):
             return f"config.{key} is {stored[key]!r}, the study asks for {wanted[key]!r}"
     return None
+
+
+@functools.cache
+def _default_attrs() -> dict[str, Any]:
+    """``config.*`` attrs of the default RunConfig (for options a file predates)."""
+    return flatten_for_attrs(RunConfig())
 
 
 def stored_config_matches(path: Path, cfg: RunConfig) -> bool:
