@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import shutil
 import warnings
+from pathlib import Path
 
 import h5py
 import numpy as np
