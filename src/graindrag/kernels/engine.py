@@ -709,6 +709,20 @@ def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze
 
 
 @nb.njit(cache=True)
+def _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze, work, iwork,
+            wl, ilist):  # fmt: skip
+    """A grain-list rebuild (:func:`_rebuild`) and the wall and intruder candidate lists that
+    depend on it. Returns ``(pairs, nm, bnd, wl, ilist)``."""
+    pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats,
+                              freeze, False, work, iwork)  # fmt: skip
+    if opt[OPT_WALLS] == 1:
+        wl = wall_candidates(gr, nm, par[PAR_WIDTH], par[PAR_SKIN])
+    if opt[OPT_INTRUDER] == 1:
+        ilist = _intruder_candidates(gr, ist, stats, par[PAR_IREACH], par[PAR_ISKIN], 0.0)
+    return pairs, nm, bnd, wl, ilist
+
+
+@nb.njit(cache=True)
 def _steps(
     gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
     stats, diag, nsteps, init, mpar,
@@ -789,14 +803,11 @@ def _steps(
         freeze_due = frozen and stats[S_STEPS] - stats[S_LAST_FREEZE] >= every
         relisted = False
         if 2.0 * maxdisp > skin or freeze_due:
-            pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                      stats, freeze_due, False, work, iwork)  # fmt: skip
+            pairs, nm, bnd, wl, ilist = _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt,
+                                                par, stats, freeze_due, work, iwork, wl, ilist)
+            # fmt: skip
             maxdisp = 0.0
-            if has_walls:
-                wl = wall_candidates(gr, nm, width, skin)
-            if has_intruder:
-                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
-                relisted = True
+            relisted = has_intruder
         elif has_intruder:
             moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
             if moved + maxdisp + ist[I_DISP0] > iskin:
@@ -808,12 +819,10 @@ def _steps(
             if woke > 0:
                 stats[S_WAKES] += woke
                 stats[S_WAKE_REBUILDS] += 1
-                pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                          stats, False, False, work, iwork)  # fmt: skip
+                pairs, nm, bnd, wl, ilist = _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp,
+                                                    opt, par, stats, False, work, iwork, wl,
+                                                    ilist)  # fmt: skip
                 maxdisp = 0.0
-                if has_walls:
-                    wl = wall_candidates(gr, nm, width, skin)
-                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
         if frozen:
             saved = np.concatenate((acc, faces.ravel(), prof.ravel()))
         status = compute_forces(
@@ -826,13 +835,10 @@ def _steps(
                 stats[S_WAKES] += woke
                 stats[S_WAKE_REBUILDS] += 1
                 _restore(saved, acc, faces, prof)
-                pairs, nm, bnd = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par,
-                                          stats, False, False, work, iwork)  # fmt: skip
+                pairs, nm, bnd, wl, ilist = _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp,
+                                                    opt, par, stats, False, work, iwork, wl,
+                                                    ilist)  # fmt: skip
                 maxdisp = 0.0
-                if has_walls:
-                    wl = wall_candidates(gr, nm, width, skin)
-                if has_intruder:
-                    ilist = _intruder_candidates(gr, ist, stats, reach, iskin, 0.0)
                 status = compute_forces(
                     gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par,
                     acc, faces, prof, excess, diag,

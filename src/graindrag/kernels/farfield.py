@@ -186,6 +186,21 @@ def partition_sort(gr, fz, ids, n, x0, y0, csx, csy, nx, ny, work, iwork):
     return start, start[ncell]
 
 
+@nb.njit(cache=True, inline="always")
+def _list_near(i, xi, yi, ri, a, b, x, y, r, skin, pairs, pos, last):
+    """Append the pairs (i, j), j in ``a:b``, within ``r_i + r_j + skin``; the next slot."""
+    for j in range(a, b):
+        dx = xi - x[j]
+        dy = yi - y[j]
+        cut = ri + r[j] + skin
+        if dx * dx + dy * dy < cut * cut:
+            slot = min(pos, last)
+            pairs[0, slot] = i
+            pairs[1, slot] = j
+            pos += 1
+    return pos
+
+
 @nb.njit(cache=True, parallel=True)
 def build_pairs_partitioned(gr, nm, start, x0, y0, csx, csy, nx, ny, skin, pairs, seg, nchunk):
     """Flat list of the pairs with a moving first member: moving-moving (i < j, half stencil)
@@ -225,28 +240,12 @@ def build_pairs_partitioned(gr, nm, start, x0, y0, csx, csy, nx, ny, skin, pairs
                 else:
                     a = 0
                     b = 0
-                for j in range(a, b):
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    cut = ri + r[j] + skin
-                    if dx * dx + dy * dy < cut * cut:
-                        slot = min(pos, last)
-                        pairs[0, slot] = i
-                        pairs[1, slot] = j
-                        pos += 1
+                pos = _list_near(i, xi, yi, ri, a, b, x, y, r, skin, pairs, pos, last)
             # frozen partners: the three rows around i
             for ry in range(max(cy - 1, 0), min(cy + 2, ny)):
                 a = start[ncell + ry * nx + ex0]
                 b = start[ncell + ry * nx + ex1 + 1]
-                for j in range(a, b):
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    cut = ri + r[j] + skin
-                    if dx * dx + dy * dy < cut * cut:
-                        slot = min(pos, last)
-                        pairs[0, slot] = i
-                        pairs[1, slot] = j
-                        pos += 1
+                pos = _list_near(i, xi, yi, ri, a, b, x, y, r, skin, pairs, pos, last)
         seg[ch, 0] = first
         seg[ch, 1] = min(pos, last)
         need[ch] = (pos - first + 1 + (hi - lo) - 1) // max(hi - lo, 1)
