@@ -132,6 +132,7 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
     "wake_events": ("1", "frozen grains woken during the drag"),
     "wake_rebuilds": ("1", "neighbour-list rebuilds forced by wakes"),
     "motion": ("", "drag.motion: velocity, force, spring or free"),
+    "direction": ("rad", "drag.direction gamma: the prescribed velocity is V (cos g, sin g)"),
     "x_intruder": ("m", "intruder reference point x at the end of the run"),
     "y_intruder": ("m", "intruder reference point y at the end of the run"),
     "angle": ("rad", "intruder angle at the end of the run"),

@@ -67,8 +67,9 @@ def test_runs_csv_has_the_issue_columns_and_the_run_values(exported, grid_study)
         assert row["steps"] == int(point["steps"]) and row["grains"] == int(point["grains"])
         assert 0 < row["grains"] <= 400  # grains in the bed, at most the 400 generated
         assert row["cpu_s"] > 0 and row["dt"] > 0
-    # the wake density is a ratio to the packed density, finite for these beds
-    assert np.all((df["wake_density"] > 0) & (df["wake_density"] < 2))
+    # the wake density is a ratio to the packed density, finite for these beds (0 where the
+    # trail behind a fast intruder is open: seen at t_c/25 in this tiny study)
+    assert np.all((df["wake_density"] >= 0) & (df["wake_density"] < 2))
     assert result["averaged_mb"] < 5
 
 

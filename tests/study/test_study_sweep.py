@@ -198,7 +198,8 @@ def test_cli_input_errors(tmp_path) -> None:
         app,
         ["sweep", "--speeds", "1 m/s", "--depths", "1 cm", "--width", "5 cm", "--travel", "10 cm"],
     )
-    assert res.exit_code == 2 and "travel" in res.output
+    # a 5 cm box cannot even hold the intruder at its start (1.5 d_I = 3.81 cm + 1.27 cm)
+    assert res.exit_code == 2 and "right wall" in res.output
 
 
 def test_workers_write_files_under_a_local_lock(client) -> None:
