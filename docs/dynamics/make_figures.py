@@ -1,11 +1,12 @@
 """Regenerate the figures and numbers of docs/dynamics.md (responding intruders).
 
-    PYTHONPATH=src NUMBA_NUM_THREADS=1 python docs/dynamics/make_figures.py [--plot-only]
+    PYTHONPATH=src NUMBA_NUM_THREADS=1 python docs/dynamics/make_figures.py \
+        [--plot-only | --spring-only]
 
 One small bed for everything: 3,000 grains in a 24 cm wide box (seed 1, ~12 cm deep), a
 1-inch steel disk (default mass convention of graindrag.motion, 8.5 g) 2.5 cm deep. Runs:
 velocity-driven drag at six speeds, force-driven at five loads, a spring-driven run at
-5 cm/s, impacts at six speeds, a free-rotation drag of an ellipse. Results go to
+2 cm/s, impacts at six speeds, a free-rotation drag of an ellipse. Results go to
 ``results.json`` beside this script (the figures are drawn from it).
 """
 
@@ -32,12 +33,32 @@ RESULTS = HERE / "results.json"
 BED = {"grains": 3000, "width": 0.24, "seed": 1, "threads": 1, "depth": 0.025, "travel": 0.15}
 SPEEDS = [0.1, 0.2, 0.4, 0.7, 1.0, 1.5]
 IMPACT_SPEEDS = [0.25, 0.5, 1.0, 1.5, 2.0, 3.0]
-SPRING = {"k": 10.0, "speed": 0.05, "travel": 0.10, "sample": 1e-3}
+SPRING = {"k": 5.0, "speed": 0.02, "travel": 0.18, "sample": 1e-3}
 G = 9.81
 
 
 def _keys(s: dict, names: tuple[str, ...]) -> dict:
     return {k: s[k] for k in names}
+
+
+def spring_run() -> dict:
+    """The spring-driven run: its spring force and speed series."""
+    spring = {"drag.motion": "spring", "drag.spring_k": SPRING["k"]}
+    sample = {"measure.sample_interval": SPRING["sample"], "measure.transient": 0.01}
+    r = run(**{**BED, "travel": SPRING["travel"]}, speed=SPRING["speed"], **spring, **sample)
+    ds_ = r.dataset
+    t = ds_["time"].values
+    x = ds_["x_intruder"].values
+    x0 = float(x[0] - ds_["displacement"].values[0])
+    return {
+        **SPRING,
+        "time": t.tolist(),
+        "spring_force": (SPRING["k"] * (x0 + SPRING["speed"] * t - x)).tolist(),
+        "speed_series": ds_["speed"].values.tolist(),
+        "speed_mean": r.summary["speed_mean"],
+        "dt": r.summary["dt"],
+        "cpu_s": r.summary["cpu_s"],
+    }
 
 
 def compute() -> dict:
@@ -56,21 +77,8 @@ def compute() -> dict:
         row = _keys(s, ("speed_mean", "speed_sem", "drag_mean", "drag_sem", "samples_averaged"))
         out["force"].append({"force": float(f), **row})
         print("force", f, s["speed_mean"], s["speed_sem"], f"{time.time() - t0:.0f}s", flush=True)
-    spring = {"drag.motion": "spring", "drag.spring_k": SPRING["k"]}
-    sample = {"measure.sample_interval": SPRING["sample"], "measure.transient": 0.01}
-    r = run(**{**BED, "travel": SPRING["travel"]}, speed=SPRING["speed"], **spring, **sample)
-    ds_ = r.dataset
-    t = ds_["time"].values
-    x = ds_["x_intruder"].values
-    x0 = float(x[0] - ds_["displacement"].values[0])
-    out["spring"] = {
-        **SPRING,
-        "time": t.tolist(),
-        "spring_force": (SPRING["k"] * (x0 + SPRING["speed"] * t - x)).tolist(),
-        "speed_series": ds_["speed"].values.tolist(),
-        "speed_mean": r.summary["speed_mean"],
-    }
-    print("spring", r.summary["speed_mean"], f"{time.time() - t0:.0f}s", flush=True)
+    out["spring"] = spring_run()
+    print("spring", out["spring"]["speed_mean"], f"{time.time() - t0:.0f}s", flush=True)
     cfg = config_from_overrides(**{k: v for k, v in BED.items() if k != "depth"})
     for v in IMPACT_SPEEDS:
         s = impact(cfg, speed=v).summary
@@ -232,6 +240,10 @@ def plot(res: dict) -> None:
 def main() -> None:
     if "--plot-only" in sys.argv:
         res = json.loads(RESULTS.read_text())
+    elif "--spring-only" in sys.argv:  # redo the spring run alone, keep the rest
+        res = json.loads(RESULTS.read_text())
+        res["spring"] = spring_run()
+        RESULTS.write_text(json.dumps(res, indent=1))
     else:
         res = compute()
         RESULTS.write_text(json.dumps(res, indent=1))  # before plotting: runs are costly

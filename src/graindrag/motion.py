@@ -163,6 +163,25 @@ def motion_axes(cfg: RunConfig) -> tuple[float, float, float, float]:
     return c, s, -s, c
 
 
+def _check_centroid(outline: Outline) -> None:
+    """Free rotation is integrated about the reference point, taken as the centre of mass
+    (gravity exerts no torque about it): refuse outlines whose centroid lies elsewhere, such
+    as the half circles (their reference point is the centre of the flat side)."""
+    pts = outline.boundary_points(4000)
+    x, y = pts[:, 0], pts[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = 0.5 * cross.sum()
+    cx = ((x + np.roll(x, -1)) * cross).sum() / (6.0 * area)
+    cy = ((y + np.roll(y, -1)) * cross).sum() / (6.0 * area)
+    if math.hypot(cx, cy) > 1e-3 * outline.bounding_radius:
+        raise ValueError(
+            f"drag.lock leaves the rotation free, but this outline's centroid is at "
+            f"({cx:.4g}, {cy:.4g}) m from its reference point, about which the rotation is "
+            "integrated: lock the rotation (--lock ...,rotation) or use a shape centred on its "
+            "reference point (circle, ellipse, a polygon about its centroid)"
+        )
+
+
 def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[float, float]]:
     """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity."""
     d = cfg.drag
@@ -173,6 +192,8 @@ def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[
             "drag.lock in velocity mode must keep x and y locked (prescribed); only the "
             f"rotation may be free ('x,y'), got {','.join(sorted(locks)) or 'none'}"
         )
+    if "rotation" not in locks:
+        _check_centroid(outline)
     mass, inertia = mass_and_inertia(cfg, outline)
     common = dict(mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder)
     if d.motion == "velocity":

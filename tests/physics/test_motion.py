@@ -251,3 +251,23 @@ def test_bad_motion_input(drag: dict, match: str) -> None:
 def test_bad_lock_name_is_refused() -> None:
     with pytest.raises(ValueError, match="drag.lock"):
         RunConfig.model_validate({"drag": {"motion": "free", "lock": "z"}})
+
+
+def test_free_rotation_needs_the_centroid_at_the_reference_point() -> None:
+    """A half circle's reference point is the centre of its flat side, 4R/(3 pi) from its
+    centroid: free rotation about it would miss gravity's torque, so it is refused; locked
+    rotation and centred shapes are accepted."""
+    from graindrag.config import RunConfig
+    from graindrag.experiment import outline_from_config
+    from graindrag.motion import motion_from_config
+
+    def motion(shape: str, lock: str | None) -> None:
+        cfg = RunConfig.model_validate(
+            {"intruder": {"shape": shape}, "drag": {"motion": "free", "lock": lock}}
+        )
+        motion_from_config(cfg, outline_from_config(cfg))
+
+    with pytest.raises(ValueError, match=r"centroid is at \(.*0\.00539"):
+        motion("half_circle", None)  # 4 R / (3 pi) = 5.39 mm for R = 1.27 cm
+    motion("half_circle", "rotation")
+    motion("ellipse", None)
