@@ -14,7 +14,7 @@ from graindrag.study import sweep as sweep_mod
 from graindrag.study.spec import build_spec
 
 
-def _same(a, b) -> None:
+def assert_bitwise_same(a, b) -> None:
     assert a.step == b.step
     for name in ("frc", "acc", "faces", "prof", "ist"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -60,7 +60,7 @@ def test_threads_through_a_broker_equal_each_alone(sim_factory) -> None:
     # lockstep: (3, 2, 4 steps) for all three, then the third is done: (3, 2), then (1, 1)
     assert broker.batches == 3
     for a, b in zip(alone, batched, strict=True):
-        _same(a, b)
+        assert_bitwise_same(a, b)
 
 
 def test_batched_sweep_runs_every_task_through_the_broker(

@@ -183,7 +183,7 @@ def test_steps_match_cpu(sim_factory, twin_of) -> None:
     np.testing.assert_allclose(gpu.ist[:2], cpu.ist[:2], rtol=1e-15, atol=0)
 
 
-def _same(a: Simulation, b: Simulation) -> None:
+def assert_bitwise_same(a: Simulation, b: Simulation) -> None:
     assert a.step == b.step
     for name in ("frc", "acc", "faces", "prof", "ist"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -207,7 +207,7 @@ def test_batch_of_three_equals_each_alone_bitwise(sim_factory) -> None:
     assert run_batch(batch, steps) == [None, None, None]
     assert seen == [4, 8]
     for a, b in zip(alone, batch, strict=True):
-        _same(a, b)
+        assert_bitwise_same(a, b)
 
 
 def test_checkpoint_and_resume_is_bitwise(sim_factory) -> None:
@@ -220,7 +220,7 @@ def test_checkpoint_and_resume_is_bitwise(sim_factory) -> None:
     again = sim_factory(9, shape="half_circle")
     again.set_state(saved)
     again.run(6)
-    _same(ref, again)
+    assert_bitwise_same(ref, again)
 
 
 def test_overlap_blowup_is_reported_like_the_cpu() -> None:
