@@ -36,7 +36,11 @@ def test_show_a_result_file(result: graindrag.RunResult) -> None:
     shown = _json([str(result.path)])
     config = shown.pop("config")
     expected = {k: v for k, v in result.summary.items() if k != "output"}
-    assert {k: shown[k] for k in expected} == pytest.approx(expected, rel=1e-12)
+    numbers = {k: v for k, v in expected.items() if isinstance(v, (int, float))}
+    words = {k: v for k, v in expected.items() if k not in numbers}
+    assert words  # the motion mode, far-field mode, ...: text, compared exactly
+    assert {k: shown[k] for k in words} == words
+    assert {k: shown[k] for k in numbers} == pytest.approx(numbers, rel=1e-12)
     assert shown["output"] == str(result.path)
     assert config["drag.speed"] == 1.0 and config["bed.grains"] == 400
     assert config["intruder.shape"] == "circle" and config["drag.start_x"] == "default"
