@@ -123,6 +123,7 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
     "bed_from_cache": ("1", "1 if the settled bed came from the bed cache"),
     "wall_s": ("s", "wall time of the whole run"),
     "cpu_s": ("s", "CPU time of the whole run"),
+    "drag_cpu_s": ("s", "CPU time of the drag loop: steps and measurements"),
     "drag_wall_s": ("s", "wall time of the drag phase"),
     "particle_steps_per_s": ("s-1", "grains x steps / drag_wall_s"),
     "far_field": ("", "numerics.far_field of the run: live, or frozen (kernels/farfield.py)"),

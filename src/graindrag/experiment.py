@@ -415,14 +415,16 @@ class DragExperiment:
         sim.attach(guard, every, origin)
         if cfg.drag.motion != "velocity":
             sim.attach(_TravelLimit(cfg), every, origin)
-        wall_drag = time.perf_counter()
+        wall_drag, cpu_drag = time.perf_counter(), time.process_time()
         with guard.signals(), contextlib.suppress(_TravelDone):
             sim.run(origin + steps - sim.step)
         wall_drag = time.perf_counter() - wall_drag
+        cpu_drag = time.process_time() - cpu_drag
         sim.detach_all()
         ds = self._dataset(recorders)
         wall = time.perf_counter() - wall0
-        summary = self._summary(ds, sim, plan, wall, wall_drag, time.process_time() - cpu0)
+        cpu = (time.process_time() - cpu0, cpu_drag)
+        summary = self._summary(ds, sim, plan, wall, wall_drag, cpu)
         ds.attrs.update(self._attrs(summary))
         path = None
         if out is not None:
@@ -501,7 +503,8 @@ class DragExperiment:
             threads=int(sim.threads),
             bed_from_cache=bool(plan["bed_from_cache"]),
             wall_s=float(wall),
-            cpu_s=float(cpu),
+            cpu_s=float(cpu[0]),
+            drag_cpu_s=float(cpu[1]),
             drag_wall_s=float(wall_drag),
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
             far_field=cfg.numerics.far_field,

@@ -212,5 +212,13 @@ def test_report_writes_csv(study) -> None:
     )
     rate = (runs["grains"] * runs["steps"]).sum() / runs_cpu.sum()
     assert cost["particle_steps_per_core_s"][0] == pytest.approx(rate, rel=1e-4)
+    # the drag loop is part of each run's CPU time, so the rest is a fraction in [0, 1)
+    drag_cpu = runs["drag_cpu_s"]
+    assert ((drag_cpu > 0) & (drag_cpu <= runs_cpu)).all()
+    outside = 1 - drag_cpu.sum() / runs_cpu.sum()
+    assert cost["cpu_fraction_outside_drag"][0] == pytest.approx(outside, rel=1e-4)
+    assert 0 <= outside < 1
+    loop_rate = (runs["grains"] * runs["steps"]).sum() / drag_cpu.sum()
+    assert cost["drag_loop_particle_steps_per_core_s"][0] == pytest.approx(loop_rate, rel=1e-4)
     assert cost["settle_core_s_per_grain"][0] > 0
     assert cost["paper-speed_core_hours"][0] > cost["paper-speed_runs_core_hours"][0] > 0

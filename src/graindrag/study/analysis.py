@@ -78,6 +78,7 @@ EXTRA_SCALARS = (
     "samples_averaged",
     "wall_s",
     "cpu_s",
+    "drag_cpu_s",
     "drag_wall_s",
     "particle_steps_per_s",
     "bed_from_cache",
@@ -634,6 +635,17 @@ def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
         rate = ds["particle_steps_per_s"].values[done]
         throughput = float(np.median(rate)) if rate.size else math.nan
         basis = "median drag-phase wall-clock rate"
+    drag_cpu = ds["drag_cpu_s"].values[done] if "drag_cpu_s" in ds else np.full(cpu.shape, np.nan)
+    timed = np.isfinite(drag_cpu) & np.isfinite(cpu)
+    # where a run's CPU went: the drag loop (steps and measurements) against everything
+    # else (bed loading, carving, relaxation, building the dataset); file writing is outside
+    # cpu_s. Runs written before drag_cpu_s existed are left out of these two numbers.
+    drag_throughput = (
+        float(np.sum(particle_steps[timed]) / np.sum(drag_cpu[timed])) if timed.any() else math.nan
+    )
+    outside_drag = (
+        float(1.0 - np.sum(drag_cpu[timed]) / np.sum(cpu[timed])) if timed.any() else math.nan
+    )
     settle_per_grain = float(
         ds.attrs["settle_core_s_per_grain"]
         if "settle_core_s_per_grain" in ds.attrs  # a compact record keeps no beds
@@ -645,6 +657,8 @@ def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
         "cpu_core_hours": float(np.sum(cpu) / 3600.0) if np.isfinite(cpu).all() else math.nan,
         "particle_steps_per_core_s": throughput,
         "throughput_basis": basis,
+        "drag_loop_particle_steps_per_core_s": drag_throughput,
+        "cpu_fraction_outside_drag": outside_drag,
         "settle_core_s_per_grain": settle_per_grain,
     }
     for name in ("paper-speed", "paper-depth"):

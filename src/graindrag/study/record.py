@@ -75,6 +75,7 @@ RUN_COLUMNS = (
     "grains",
     "far_field",
     "cpu_s",
+    "drag_cpu_s",
 )
 #: Columns written as integers.
 INTEGER_COLUMNS = ("seed", "steps", "grains")
