@@ -16,6 +16,7 @@ paired far-field runs in the same file (1 when the final default is live: then i
 as ``frozen_speedup_measured`` only).
 
     python benchmarks/full_scale_cost.py --probes DIR/runs.jsonl [--settle-cpu-s S] --json
+    python benchmarks/full_scale_cost.py --study STUDY_DIR --json   # a full-scale sweep's runs
 """
 
 from __future__ import annotations
@@ -53,17 +54,54 @@ def design_steps(preset: str, fraction: float | None) -> tuple[float, int, int]:
     return total, runs, grains
 
 
+def study_probes(study: Path) -> tuple[list[dict], float | None]:
+    """Probe rows from the finished run files of a study (``--study``), and the mean CPU
+    time of its settled beds scaled to 31,276 grains (None when it settled none)."""
+    import xarray as xr
+
+    from graindrag.io import ENGINE, list_results
+
+    rows = []
+    for path in list_results(study / "runs"):  # complete result files only
+        with xr.open_dataset(path, engine=ENGINE) as ds:
+            a = dict(ds.attrs)
+        rows.append({
+            "key": f"{path.stem}/{a.get('far_field', 'live')}",
+            **{k: a[k] for k in ("speed", "steps", "grains", "cpu_s", "dt") if k in a},
+            "far_field": a.get("far_field", "live"),
+            **({"moving_fraction_mean": a["moving_fraction_mean"]}
+               if "moving_fraction_mean" in a else {}),
+        })  # fmt: skip
+    settles = [json.loads(p.read_text()) for p in (study / "beds").glob("settle-*.json")]
+    settle = [s["cpu_s"] * 31276 / s["grains"] for s in settles if "cpu_s" in s]
+    return rows, (float(np.mean(settle)) if settle else None)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--probes", required=True, help="JSON lines of full-scale probe runs")
-    ap.add_argument("--settle-cpu-s", type=float, default=600.0,
-                    help="CPU seconds to settle one 31,276-grain bed (measured: cache json)")
+    source = ap.add_mutually_exclusive_group(required=True)
+    source.add_argument("--probes", help="JSON lines of full-scale probe runs")
+    source.add_argument("--study", help="a full-scale study directory: its finished runs")
+    ap.add_argument("--settle-cpu-s", type=float, default=None,
+                    help="CPU seconds to settle one 31,276-grain bed (default: the study's "
+                         "measured settle-*.json, else 600)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    rows = [json.loads(line) for line in Path(args.probes).read_text().splitlines() if line]
+    if args.study:
+        rows, measured_settle = study_probes(Path(args.study))
+    else:
+        rows = [json.loads(line) for line in Path(args.probes).read_text().splitlines() if line]
+        measured_settle = None
+    if args.settle_cpu_s is None:
+        args.settle_cpu_s = measured_settle if measured_settle is not None else 600.0
     live = [r for r in rows if r.get("far_field", "live") == "live" and "cpu_s" in r]
     x = np.array([r["grains"] * r["steps"] for r in live], dtype=float)
     y = np.array([r["cpu_s"] for r in live])
+    if x.size < 2 or x.max() < 2 * x.min():
+        ap.error(
+            f"{x.size} live probe run(s) spanning a factor {x.max() / max(x.min(), 1):.2f} in "
+            "grain-steps: the cost model needs runs of at least two speed classes (2x apart)"
+        )
     design = np.column_stack([np.ones_like(x), x])
     (a, b), *_ = np.linalg.lstsq(design, y, rcond=None)
     pairs = {}
