@@ -42,6 +42,31 @@ def test_weighted_fit_recovers_coefficients_within_3_sigma() -> None:
     assert fit.values == pytest.approx([0.4, 1.7], rel=1e-9)
 
 
+def test_free_exponent_fit_recovers_the_exponent() -> None:
+    # exact data: the exponent and both coefficients come back to round-off
+    v = np.array([0.412, 0.824, 1.442, 2.06, 3.09])  # five of the paper's speeds (m/s)
+    for n_true in (1.5, 2.0, 2.6):
+        fit = an.power_fit(v, 0.05 + 0.12 * v**n_true, np.full(v.size, 1e-3))
+        assert fit.values == pytest.approx([0.05, 0.12, n_true], rel=1e-6, abs=1e-9)
+    # noisy data: the 1-sigma interval of n holds n_true about 68% of the time
+    rng = np.random.default_rng(11)
+    hits, trials = 0, 200
+    for _ in range(trials):
+        sigma = 0.01 * (1.0 + v)
+        y = 0.05 + 0.12 * v**1.7 + sigma * rng.standard_normal(v.size)
+        n, err = an.power_fit(v, y, sigma)["n"]
+        assert abs(n - 1.7) < 5 * err  # no outliers beyond 5 sigma in 200 trials
+        hits += abs(n - 1.7) < err
+    # Birge scaling only widens: >= 60% of 200 (68% coverage, binomial 3 sigma ~ 10%)
+    assert hits / trials > 0.58
+    # the analytic error of a weighted fit at the solution (exact data, chi2 = 0)
+    sigma = np.full(v.size, 2e-3)
+    fit = an.power_fit(v, 0.05 + 0.12 * v**1.7, sigma)
+    jac = np.column_stack([np.ones_like(v), v**1.7, 0.12 * v**1.7 * np.log(v)])
+    cov = np.linalg.inv(jac.T @ (jac / sigma[:, None] ** 2))
+    assert fit.errors == pytest.approx(np.sqrt(np.diag(cov)), rel=1e-4)
+
+
 def test_understated_errors_are_scaled_up_and_unweighted_fit() -> None:
     rng = np.random.default_rng(7)
     v, y, sigma = _quadratic_data(rng, noise=0.05)
@@ -189,6 +214,7 @@ def test_report_writes_csv(study) -> None:
             "summary",
             "runs",
             "fit_drag_vs_speed",
+            "fit_drag_power_vs_speed",
             "fit_drag_vs_depth",
             "fit_lift_top_vs_speed",
             "fit_lift_bottom_vs_speed",

@@ -57,6 +57,8 @@ __all__ = [
     "average",
     "combine",
     "fit_along",
+    "fit_drag_power",
+    "power_fit",
     "fit_drag_depth",
     "fit_drag_speed",
     "fit_lift_speed",
@@ -521,6 +523,80 @@ def fit_drag_speed(avg: xr.Dataset) -> xr.Dataset:
     return fit_along(avg, "drag", "speed", QUADRATIC)
 
 
+def power_fit(v: np.ndarray, y: np.ndarray, sigma: np.ndarray | None) -> Fit:
+    """Least squares of ``y = a + b v^n`` with a free exponent ``n`` (a nonlinear fit).
+
+    Started from the quadratic fit (n = 2), with ``n`` kept in (0.2, 6); errors follow
+    :func:`linear_fit`'s convention (scaled up by the reduced chi-square when it exceeds 1,
+    from the residual variance when unweighted). Needs 4 points for a residual degree of
+    freedom; raises ``ValueError`` with fewer than 3.
+    """
+    from scipy.optimize import curve_fit
+
+    v = np.asarray(v, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if v.size < 3:
+        raise ValueError(f"{v.size} points cannot fix 3 parameters")
+    weighted = sigma is not None and bool(np.all(np.isfinite(sigma)) and np.all(sigma > 0))
+    start = linear_fit(QUADRATIC[1](v), y, sigma if weighted else None, QUADRATIC[0])
+    scale = float(np.max(v))  # fit in v / max(v): b keeps the size of the data
+
+    def model(x: np.ndarray, a: float, b: float, n: float) -> np.ndarray:
+        return a + b * (x / scale) ** n
+
+    p0 = (start.values[0], start.values[1] * scale**2, 2.0)
+    bounds = ([-np.inf, -np.inf, 0.2], [np.inf, np.inf, 6.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an undetermined covariance comes back as inf
+        values, cov = curve_fit(
+            model, v, y, p0=p0, sigma=sigma if weighted else None,
+            absolute_sigma=weighted, bounds=bounds, maxfev=20000,
+        )  # fmt: skip
+    w = 1.0 / np.asarray(sigma, dtype=float) ** 2 if weighted else np.ones(v.size)
+    chi2 = float(np.sum(w * (y - model(v, *values)) ** 2))
+    dof = v.size - 3
+    if weighted and dof > 0 and chi2 / dof > 1.0:
+        cov = cov * (chi2 / dof)
+    if not weighted and dof <= 0:
+        cov = np.full_like(cov, np.nan)
+    # back to b of y = a + b v^n (v in its own units)
+    jac = np.diag([1.0, scale ** -values[2], 1.0])
+    jac[1, 2] = -values[1] * scale ** -values[2] * math.log(scale)
+    values = np.array([values[0], values[1] * scale ** -values[2], values[2]])
+    cov = jac @ cov @ jac.T
+    errors = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return Fit(("a", "b", "n"), values, errors, cov, chi2, dof, weighted)
+
+
+def fit_drag_power(avg: xr.Dataset) -> xr.Dataset:
+    """drag = a + b V^n with a free exponent n, per (shape, depth); NaN below 4 speeds."""
+    y_all = avg["drag"].transpose(..., "speed")
+    s_all = avg["drag_err" if "drag_err" in avg else "drag_sem"].transpose(..., "speed")
+    x = avg["speed"].values
+    other = [d for d in y_all.dims if d != "speed"]
+    shape = tuple(avg.sizes[d] for d in other)
+    keys = ("a", "a_err", "b", "b_err", "n", "n_err", "chi2_red", "n_points")
+    res = {k: np.full(shape, np.nan) for k in keys}
+    for idx in np.ndindex(*shape):
+        y, s = y_all.values[idx], s_all.values[idx]
+        ok = np.isfinite(y)
+        res["n_points"][idx] = ok.sum()
+        if ok.sum() < 4:
+            continue
+        sigma = s[ok] if np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
+        try:
+            fit = power_fit(x[ok], y[ok], sigma)
+        except (RuntimeError, ValueError):  # no convergence: left NaN
+            continue
+        for name in fit.names:
+            res[name][idx], res[f"{name}_err"][idx] = fit[name]
+        res["chi2_red"][idx] = fit.chi2_red
+    out = xr.Dataset({k: (tuple(other), v) for k, v in res.items()},
+                     coords={d: avg[d] for d in other})  # fmt: skip
+    out.attrs.update(variable="drag", along="speed", model="a + b V^n")
+    return out
+
+
 def fit_drag_depth(avg: xr.Dataset) -> xr.Dataset:
     """drag = c + e D per (shape, speed)."""
     return fit_along(avg, "drag", "depth", LINEAR)
@@ -701,6 +777,9 @@ def report_tables(study_dir: str | Path) -> dict[str, Any]:
         "runs": runs,
         "fit_drag_vs_speed": _frame(
             fit_drag_speed(avg), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
+        ),
+        "fit_drag_power_vs_speed": _frame(
+            fit_drag_power(avg), ["a", "a_err", "b", "b_err", "n", "n_err", "chi2_red", "n_points"]
         ),
         "fit_drag_vs_depth": _frame(
             fit_drag_depth(avg), ["c", "c_err", "e", "e_err", "chi2_red", "n_points"]

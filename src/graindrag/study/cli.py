@@ -202,6 +202,7 @@ def _print_tables(tables: dict[str, Any]) -> None:
     con.print(t)
     fits = (
         ("fit_drag_vs_speed", "drag = a + b V^2 (V in m/s)", "depth", ("a", "b")),
+        ("fit_drag_power_vs_speed", "drag = a + b V^n, free exponent", "depth", ("a", "b", "n")),
         ("fit_drag_vs_depth", "drag = c + e D (D in m)", "speed", ("c", "e")),
         ("fit_lift_top_vs_speed", "top lift = a + b V^2", "depth", ("a", "b")),
         ("fit_lift_bottom_vs_speed", "bottom lift = a + b V^2", "depth", ("a", "b")),
