@@ -685,6 +685,7 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "bed_from_cache",
         "wall_s",
         "cpu_s",
+        "drag_cpu_s",
         "drag_wall_s",
         "particle_steps_per_s",
         "far_field",
