@@ -480,6 +480,26 @@ def fit_along(avg: xr.Dataset, var: str, along: str, model: Model) -> xr.Dataset
     remaining dims; NaN where fewer points than parameters are present.
     """
     names, features = model
+
+    def fit(x: np.ndarray, y: np.ndarray, sigma: np.ndarray | None) -> Fit:
+        return linear_fit(features(x), y, sigma, names)
+
+    out = _fit_each(avg, var, along, names, fit, len(names))
+    out.attrs["model"] = _model_text(names, along)
+    return out
+
+
+def _fit_each(
+    avg: xr.Dataset,
+    var: str,
+    along: str,
+    names: Sequence[str],
+    fit: Callable[[np.ndarray, np.ndarray, np.ndarray | None], Fit],
+    min_points: int,
+) -> xr.Dataset:
+    """``fit(x, y, sigma)`` of ``var`` against ``along`` for each combination of the other
+    dims (sigma: the error bars where all are usable, else None); NaN below ``min_points``
+    points or where the fit raises ``RuntimeError``/``ValueError`` (no convergence)."""
     y_all = avg[var].transpose(..., along)
     s_all = avg[f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"].transpose(..., along)
     x = avg[along].values
@@ -494,18 +514,20 @@ def fit_along(avg: xr.Dataset, var: str, along: str, model: Model) -> xr.Dataset
         s = s_all.values[idx]
         ok = np.isfinite(y)
         res["n_points"][idx] = ok.sum()
-        if ok.sum() < len(names):
+        if ok.sum() < min_points:
             continue
         sigma = s[ok] if np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
-        fit = linear_fit(features(x[ok]), y[ok], sigma, names)
-        for k, name in enumerate(names):
-            res[name][idx] = fit.values[k]
-            res[f"{name}_err"][idx] = fit.errors[k]
-        res["chi2_red"][idx] = fit.chi2_red
-        res["weighted"][idx] = float(fit.weighted)
+        try:
+            result = fit(x[ok], y[ok], sigma)
+        except (RuntimeError, ValueError):
+            continue
+        for name in names:
+            res[name][idx], res[f"{name}_err"][idx] = result[name]
+        res["chi2_red"][idx] = result.chi2_red
+        res["weighted"][idx] = float(result.weighted)
     coords = {d: avg[d] for d in other}
     out = xr.Dataset({k: (tuple(other), v) for k, v in res.items()}, coords=coords)
-    out.attrs.update(variable=var, along=along, model=_model_text(names, along))
+    out.attrs.update(variable=var, along=along)
     return out
 
 
@@ -570,30 +592,8 @@ def power_fit(v: np.ndarray, y: np.ndarray, sigma: np.ndarray | None) -> Fit:
 
 def fit_drag_power(avg: xr.Dataset) -> xr.Dataset:
     """drag = a + b V^n with a free exponent n, per (shape, depth); NaN below 4 speeds."""
-    y_all = avg["drag"].transpose(..., "speed")
-    s_all = avg["drag_err" if "drag_err" in avg else "drag_sem"].transpose(..., "speed")
-    x = avg["speed"].values
-    other = [d for d in y_all.dims if d != "speed"]
-    shape = tuple(avg.sizes[d] for d in other)
-    keys = ("a", "a_err", "b", "b_err", "n", "n_err", "chi2_red", "n_points")
-    res = {k: np.full(shape, np.nan) for k in keys}
-    for idx in np.ndindex(*shape):
-        y, s = y_all.values[idx], s_all.values[idx]
-        ok = np.isfinite(y)
-        res["n_points"][idx] = ok.sum()
-        if ok.sum() < 4:
-            continue
-        sigma = s[ok] if np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
-        try:
-            fit = power_fit(x[ok], y[ok], sigma)
-        except (RuntimeError, ValueError):  # no convergence: left NaN
-            continue
-        for name in fit.names:
-            res[name][idx], res[f"{name}_err"][idx] = fit[name]
-        res["chi2_red"][idx] = fit.chi2_red
-    out = xr.Dataset({k: (tuple(other), v) for k, v in res.items()},
-                     coords={d: avg[d] for d in other})  # fmt: skip
-    out.attrs.update(variable="drag", along="speed", model="a + b V^n")
+    out = _fit_each(avg, "drag", "speed", ("a", "b", "n"), power_fit, 4)
+    out.attrs["model"] = "a + b V^n"
     return out
 
 
