@@ -208,3 +208,26 @@ def test_workers_write_files_under_a_local_lock(client) -> None:
     plain, local = client.submit(study_faults.write_lock_modules, pure=False).result()
     assert plain.startswith("distributed")  # what xarray does by default in a worker
     assert not local.startswith("distributed")  # what io.write_result does
+
+
+class _Done:
+    """A finished future's stand-in: ``result()`` gives the task's record."""
+
+    def __init__(self, record: dict) -> None:
+        self.record = record
+
+    def result(self) -> dict:
+        return self.record
+
+
+def test_runs_finished_by_another_sweep_count_as_skipped(tmp_path) -> None:
+    from graindrag.study.sweep import SweepSummary, _collect
+
+    tasks = plan(tiny_spec(), tmp_path)
+    records = [{"status": "done", "reused": False}, {"status": "done", "reused": True}]
+    records += [{"status": "failed", "error": "BedError: x"}, {"status": "done", "reused": False}]
+    futures = {_Done(r): t for r, t in zip(records, tasks, strict=True)}
+    summary = SweepSummary(runs_total=4, runs_done_now=0, runs_skipped=0, out=tmp_path)
+    _collect(list(futures), futures, summary, False, lambda text: None)
+    assert (summary.runs_done_now, summary.runs_skipped) == (2, 1)
+    assert list(summary.failed) == [tasks[2].name]

@@ -268,8 +268,10 @@ def run_task(
 ) -> dict[str, Any]:
     """Run one experiment on a worker and write its result file; returns a small record.
 
-    ``status`` is ``done`` (also when an earlier attempt of this task wrote the file before
-    its worker died) or ``failed`` with ``error`` for failures retrying cannot cure.
+    ``status`` is ``done`` or ``failed`` with ``error`` for failures retrying cannot cure;
+    ``reused`` marks a file that was already complete when the task began (another sweep on
+    the same directory, or an earlier attempt whose worker died after writing): the sweep
+    counts it as skipped, not as done now.
     ``bed_key`` only orders the task after its settling task.
     """
     from ..bed import BedError
@@ -575,7 +577,10 @@ def _collect(
                 record = fut.result()
             except Exception as exc:  # KilledWorker after too many deaths, retries spent
                 record = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-            if record.get("status") == "done":
+            if record.get("status") == "done" and record.get("reused"):
+                # another sweep on the same directory finished it after this one planned
+                summary.runs_skipped += 1
+            elif record.get("status") == "done":
                 summary.runs_done_now += 1
             else:
                 summary.failed[task.name] = str(record.get("error"))
