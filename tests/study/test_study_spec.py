@@ -171,3 +171,30 @@ def test_docstring_example_parses(tmp_path) -> None:
     spec = build_spec(study_file=path)
     assert spec.preset == "paper-speed" and spec.scale == "quick"
     assert len(spec.points()) == 3 * 3 * 2 * 5 + 1
+
+
+def test_sweeps_on_one_directory_record_the_union_of_their_grids(tmp_path) -> None:
+    from graindrag.study.sweep import read_spec, write_spec
+
+    base = {"name": "s", "depths": [0.02, 0.01], "params": {"grains": 300}}
+    write_spec(StudySpec(shapes=["half_circle"], speeds=[0.618, 2.472], **base), tmp_path)
+    write_spec(StudySpec(shapes=["circle"], speeds=[0.618 * (1 + 1e-9)], **base), tmp_path)
+    both = read_spec(tmp_path)
+    assert both.shapes == ["half_circle", "circle"]
+    assert both.speeds == [0.618, 2.472]  # 6 significant digits name one run: not repeated
+    assert both.depths == [0.01, 0.02]
+    assert len(both.points()) == 2 * 2 * 2
+    # a study of other shared parameters is another study: it replaces the record
+    write_spec(StudySpec(shapes=["circle"], speeds=[1.0], depths=[0.01], name="s"), tmp_path)
+    assert (read_spec(tmp_path).speeds, read_spec(tmp_path).params) == ([1.0], {})
+
+
+def test_explicit_runs_add_nothing_to_the_grid_axes(tmp_path) -> None:
+    from graindrag.study.sweep import read_spec, write_spec
+
+    run = sp.RunPoint(shape="half_circle", speed=0.5, depth=0.01, seed=3)
+    write_spec(StudySpec(name="s", speeds=[], depths=[], runs=[run]), tmp_path)
+    write_spec(StudySpec(name="s", speeds=[1.0], depths=[0.02]), tmp_path)
+    both = read_spec(tmp_path)
+    assert (both.shapes, both.speeds, both.depths, both.seeds) == (["circle"], [1.0], [0.02], [0])
+    assert both.runs == [run] and len(both.points()) == 2

@@ -349,10 +349,63 @@ def _workers_ignore_sigint() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+#: What must agree for two sweeps on one directory to be parts of one study.
+_STUDY_IDENTITY = {"name", "params", "preset", "scale"}
+
+
+def _same_grid_value(a: Any, b: Any) -> bool:
+    """Equal, or floats equal to the 6 significant digits of a run's file name."""
+    if isinstance(a, float) and isinstance(b, float):
+        return f"{a:.6g}" == f"{b:.6g}"
+    return bool(a == b)
+
+
+def _axis_union(first: list[Any], second: list[Any]) -> list[Any]:
+    out = list(first)
+    for v in second:
+        if not any(_same_grid_value(v, w) for w in out):
+            out.append(v)
+    return sorted(out) if all(isinstance(v, int | float) for v in out) else out
+
+
+def union_spec(old: StudySpec, new: StudySpec) -> StudySpec | None:
+    """The study two sweeps on one directory make together, or None if they are not one.
+
+    Sweeps of the same name, preset, scale and shared parameters are parts of one study
+    (e.g. one shape first, the others later): its grid is the union of their axes, and
+    its explicit runs the union of theirs. A grid with no speeds or depths has no points,
+    so it adds nothing to the other's axes.
+    """
+    if old.model_dump(include=_STUDY_IDENTITY) != new.model_dump(include=_STUDY_IDENTITY):
+        return None
+    data = new.model_dump()
+    grids = [g for g in (old, new) if g.speeds and g.depths]
+    for axis in ("shapes", "speeds", "depths", "seeds"):
+        values: list[Any] = []
+        for g in grids:
+            values = _axis_union(values, getattr(g, axis))
+        data[axis] = values if grids else getattr(new, axis)
+    runs = list(old.runs)
+    runs += [p for p in new.runs if p not in runs]
+    data["runs"] = runs
+    return StudySpec.model_validate(data)
+
+
 def write_spec(spec: StudySpec, out: Path) -> Path:
-    """Record the spec in ``out/study.json`` (atomically) so ``--out OUT`` alone resumes it."""
+    """Record the spec in ``out/study.json`` (atomically) so ``--out OUT`` alone resumes it.
+
+    A study already recorded there that ``spec`` extends (:func:`union_spec`) is kept and
+    extended, so that a report of the directory sees every part of it; any other is
+    replaced.
+    """
     out.mkdir(parents=True, exist_ok=True)
     path = out / SPEC_FILE
+    try:
+        old = read_spec(out)
+    except ValueError:  # a corrupt or foreign study.json: replaced
+        old = None
+    if old is not None:
+        spec = union_spec(old, spec) or spec
     tmp = out / f".{SPEC_FILE}.{os.getpid()}.partial"
     tmp.write_text(spec.model_dump_json(indent=2) + "\n")
     os.replace(tmp, path)
