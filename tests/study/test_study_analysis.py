@@ -219,6 +219,8 @@ def test_report_writes_csv(study) -> None:
             "fit_lift_top_vs_speed",
             "fit_lift_bottom_vs_speed",
             "trail_onset",
+            "lift_features_vs_speed",
+            "lift_features_vs_depth",
             "cost",
         ]
     )
@@ -248,3 +250,38 @@ def test_report_writes_csv(study) -> None:
     assert cost["drag_loop_particle_steps_per_core_s"][0] == pytest.approx(loop_rate, rel=1e-4)
     assert cost["settle_core_s_per_grain"][0] > 0
     assert cost["paper-speed_core_hours"][0] > cost["paper-speed_runs_core_hours"][0] > 0
+
+
+def test_curve_extremum_is_the_parabola_vertex_on_any_grid() -> None:
+    x = np.array([0.0375, 0.075, 0.15, 0.225, 0.30])  # uneven spacing
+    y = 0.3 * (x - 0.188) ** 2 - 0.05
+    at, value, interior = an.curve_extremum(x, y, "min")
+    assert interior and at == pytest.approx(0.188, abs=1e-12)  # exact for a parabola
+    assert value == pytest.approx(-0.05, abs=1e-14)
+    # an extremum at the end of the range is the end point, flagged as such
+    at, value, interior = an.curve_extremum(x, y, "max")
+    assert (at, interior) == (0.0375, False) and value == pytest.approx(y[0])
+    # too few points
+    assert math.isnan(an.curve_extremum(x[:2], y[:2], "min")[0])
+
+
+def test_sign_change_ignores_points_within_their_errors() -> None:
+    x = np.array([0.0375, 0.075, 0.1125, 0.15, 0.1875])
+    y = np.array([0.02, 0.015, 0.001, -0.01, -0.03])
+    err = np.array([0.002, 0.002, 0.002, 0.002, 0.002])
+    at, direction = an.sign_change(x, y, err)
+    # the 0.001 point is within 2 errors of zero: the crossing is between 0.075 and 0.15
+    assert direction == -1.0
+    assert at == pytest.approx(0.075 + 0.015 / 0.025 * 0.075, rel=1e-12)
+    assert an.sign_change(x, y)[0] == pytest.approx(0.1125 + 0.001 / 0.011 * 0.0375)
+    noisy = np.array([0.003, -0.002, 0.001, -0.003, 0.02])
+    assert math.isnan(an.sign_change(x, noisy, err)[0])  # only noise about zero, then up
+    assert math.isnan(an.sign_change(x, np.abs(y) + 0.01, err)[1])
+
+
+def test_curve_features_per_grid_cell(study) -> None:
+    _, avg = an.load_study(study)
+    feats = an.curve_features(avg, "lift", "speed")
+    assert set(feats.dims) == {"shape", "depth"}
+    # the tiny study has 2 speeds: too few for an extremum, never an error
+    assert np.isnan(feats["min_at"]).all() and (feats["n_points"] == 2).all()

@@ -62,10 +62,13 @@ __all__ = [
     "fit_drag_depth",
     "fit_drag_speed",
     "fit_lift_speed",
+    "curve_extremum",
+    "curve_features",
     "halfway_speed",
     "linear_fit",
     "load_study",
     "report_tables",
+    "sign_change",
     "trail_onset",
     "write_report",
 ]
@@ -631,6 +634,101 @@ def halfway_speed(speeds: np.ndarray, values: np.ndarray) -> float:
     return math.nan
 
 
+def parabola_vertex(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Vertex ``(x_v, y_v)`` of the parabola through three points (any spacing); NaN when
+    they lie on a line."""
+    (x0, x1, x2), (y0, y1, y2) = np.asarray(x, float), np.asarray(y, float)
+    denom = (x0 - x1) * (x0 - x2) * (x1 - x2)
+    a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / denom
+    b = (x2**2 * (y0 - y1) + x1**2 * (y2 - y0) + x0**2 * (y1 - y2)) / denom
+    if not (math.isfinite(a) and a != 0.0):
+        return math.nan, math.nan
+    xv = -b / (2.0 * a)
+    yv = y1 + a * (xv - x1) ** 2 + (2.0 * a * x1 + b) * (xv - x1)
+    return float(xv), float(yv)
+
+
+def curve_extremum(x: np.ndarray, y: np.ndarray, kind: str) -> tuple[float, float, bool]:
+    """Where a sampled curve has its minimum (``kind="min"``) or maximum: ``(at, value,
+    interior)``.
+
+    An extreme grid point with a neighbour on each side is refined to the vertex of the
+    parabola through the three (kept within them); one at the end of the range is returned
+    as it is, with ``interior`` False: the extremum may lie beyond the points run. NaN
+    below 3 finite points.
+    """
+    ok = np.isfinite(y)
+    xs, ys = np.asarray(x, float)[ok], np.asarray(y, float)[ok]
+    if xs.size < 3:
+        return math.nan, math.nan, False
+    order = np.argsort(xs)
+    xs, ys = xs[order], ys[order]
+    i = int(np.argmin(ys) if kind == "min" else np.argmax(ys))
+    if i in (0, xs.size - 1):
+        return float(xs[i]), float(ys[i]), False
+    xv, yv = parabola_vertex(xs[i - 1 : i + 2], ys[i - 1 : i + 2])
+    if not math.isfinite(xv):
+        return float(xs[i]), float(ys[i]), True
+    return float(np.clip(xv, xs[i - 1], xs[i + 1])), yv, True
+
+
+def sign_change(
+    x: np.ndarray, y: np.ndarray, err: np.ndarray | None = None, sigmas: float = 2.0
+) -> tuple[float, float]:
+    """The first sign change of a sampled curve, between points beyond ``sigmas`` error bars
+    of zero: ``(at, direction)``.
+
+    ``at`` interpolates linearly between the last such point of one sign and the first of
+    the other; ``direction`` is +1 (negative to positive with growing x) or -1. Points
+    within their errors of zero do not count, so noise about zero is not a sign change.
+    Without error bars every nonzero point counts. NaN, NaN: no sign change.
+    """
+    e = np.zeros_like(np.asarray(y, float)) if err is None else np.asarray(err, float)
+    e = np.where(np.isfinite(e), e, 0.0)
+    ok = np.isfinite(y)
+    xs, ys, es = np.asarray(x, float)[ok], np.asarray(y, float)[ok], e[ok]
+    order = np.argsort(xs)
+    xs, ys, es = xs[order], ys[order], es[order]
+    sure = np.abs(ys) > sigmas * es
+    xs, ys = xs[sure & (ys != 0.0)], ys[sure & (ys != 0.0)]
+    for i in range(1, xs.size):
+        if np.sign(ys[i]) != np.sign(ys[i - 1]):
+            at = xs[i - 1] + ys[i - 1] / (ys[i - 1] - ys[i]) * (xs[i] - xs[i - 1])
+            return float(at), float(np.sign(ys[i]))
+    return math.nan, math.nan
+
+
+def curve_features(avg: xr.Dataset, var: str, along: str) -> xr.Dataset:
+    """Characteristic points of ``var`` against ``along`` for each combination of the other
+    grid dims: ``min_at``, ``min_value``, ``min_interior``, the same for ``max``
+    (:func:`curve_extremum`), ``zero_at`` and ``zero_direction`` (:func:`sign_change`, at 2
+    error bars) and ``n_points``. The paper's characteristic numbers are such points: the deep
+    circle's lift turning at 82.4 cm/s, the half circle's lift minimum near D = 18.8 cm and
+    its change of sign near D = 15 cm at 61.8 cm/s."""
+    y_all = avg[var].transpose(..., along)
+    err_name = f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"
+    e_all = avg[err_name].transpose(..., along) if err_name in avg else None
+    x = avg[along].values
+    other = [d for d in y_all.dims if d != along]
+    shape = tuple(avg.sizes[d] for d in other)
+    keys = ("min_at", "min_value", "min_interior", "max_at", "max_value", "max_interior")
+    res = {k: np.full(shape, np.nan) for k in (*keys, "zero_at", "zero_direction", "n_points")}
+    for idx in np.ndindex(*shape):
+        y = y_all.values[idx]
+        res["n_points"][idx] = np.isfinite(y).sum()
+        for kind in ("min", "max"):
+            at, value, interior = curve_extremum(x, y, kind)
+            res[f"{kind}_at"][idx], res[f"{kind}_value"][idx] = at, value
+            res[f"{kind}_interior"][idx] = float(interior) if math.isfinite(at) else math.nan
+        err = e_all.values[idx] if e_all is not None else None
+        res["zero_at"][idx], res["zero_direction"][idx] = sign_change(x, y, err)
+    out = xr.Dataset(
+        {k: (tuple(other), v) for k, v in res.items()}, coords={d: avg[d] for d in other}
+    )
+    out.attrs.update(variable=var, along=along)
+    return out
+
+
 def rear_contact_fraction(avg: xr.Dataset) -> xr.DataArray:
     """Fraction of the contact number on the rear half ``|phi| > pi/2`` of the intruder."""
     n = avg["profile_contacts"]
@@ -670,6 +768,13 @@ def _frame(ds: xr.Dataset, columns: Sequence[str]):
     """A flat table (pandas DataFrame) of ``columns`` over the dataset's dims."""
     df = ds[list(columns)].to_dataframe().reset_index()
     return df
+
+
+def _features_frame(avg: xr.Dataset, var: str, along: str):
+    """:func:`curve_features` as a flat table, without the rows too short to have any."""
+    feats = curve_features(avg, var, along)
+    df = _frame(feats, list(feats.data_vars))
+    return df[df["n_points"] >= 3].reset_index(drop=True)
 
 
 def _settle_cost_per_grain(study_dir: Path) -> float:
@@ -791,6 +896,8 @@ def report_tables(study_dir: str | Path) -> dict[str, Any]:
             fit_lift_speed(avg, "bottom"), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
         ),
         "trail_onset": _frame(onset, list(onset.data_vars)),
+        "lift_features_vs_speed": _features_frame(avg, "lift", "speed"),
+        "lift_features_vs_depth": _features_frame(avg, "lift", "depth"),
         "cost": pd.DataFrame([cost_table(ds)]),
     }
     return tables

@@ -242,6 +242,30 @@ def _print_tables(tables: dict[str, Any]) -> None:
     for _, r in onset.iterrows():
         t.add_row(str(r["shape"]), _fmt(100 * r["depth"]), *(_fmt(100 * r[c]) for c in cols))
     con.print(t)
+    for along, by, scale in (("speed", "depth", "cm/s"), ("depth", "speed", "cm")):
+        df = tables.get(f"lift_features_vs_{along}")
+        if df is None or df.empty:
+            continue
+        t = Table(
+            title=f"lift against {along} ({scale}): extrema (* at the end of the range run) "
+            "and the first sign change beyond 2 errors"
+        )
+        t.add_column("shape")
+        t.add_column("D (cm)" if by == "depth" else "V (cm/s)", justify="right")
+        for col in ("min at", "min (N)", "max at", "max (N)", "sign change at", "to"):
+            t.add_column(col, justify="right")
+        for _, r in df.iterrows():
+            t.add_row(
+                str(r["shape"]),
+                _fmt(100 * r[by]),
+                _fmt(100 * r["min_at"]) + ("*" if r["min_interior"] == 0 else ""),
+                _fmt(r["min_value"], 3),
+                _fmt(100 * r["max_at"]) + ("*" if r["max_interior"] == 0 else ""),
+                _fmt(r["max_value"], 3),
+                _fmt(100 * r["zero_at"]),
+                {1.0: "+", -1.0: "-"}.get(float(r["zero_direction"]), ""),
+            )
+        con.print(t)
     cost = tables["cost"].iloc[0]
     t = Table(title="cost (core-hours; full presets projected from this study's throughput)")
     t.add_column("quantity")
