@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Refresh the committed full-scale record while the studies grow: export each study's compact
 # record (runs.csv, averaged.nc) into docs/reproduction/<study>-full/ and redraw its figures
-# from that record alone (fig02 ... fig25 and the Froude versions *_fr, PNG only). Nothing else:
+# from that record alone (fig02 ... fig25 and the Froude versions *_fr, PNG only; not those of
+# the snapshot figures 16 and 19, which have no speed axis). Nothing else:
 # no runs are started, nothing is committed.
 #
 #   docs/reproduction/update.sh [SPEED_STUDY_DIR [DEPTH_STUDY_DIR]]
@@ -31,4 +32,6 @@ for pair in "paper-speed-full=$speed" "paper-depth-full=$depth"; do
     "${cmd[@]}" figures "$out" --out "$out"
     "${cmd[@]}" figures "$out" --vs fr --out "$out"
     rm -f "$out"/fig*.pdf  # PNGs are committed; the PDFs of snapshots run to megabytes
+    # the snapshot figures have no speed axis: their Froude versions are the same pictures
+    rm -f "$out"/fig16_fr.png "$out"/fig19_fr.png
 done
