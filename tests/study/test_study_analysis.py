@@ -162,6 +162,7 @@ def test_halfway_speed() -> None:
     assert an.halfway_speed(v, n) == pytest.approx(0.3 + (9 - 7) / (9 - 6) * 0.2)
     assert math.isnan(an.halfway_speed(v, n[::-1]))  # rising: no drop
     assert math.isnan(an.halfway_speed(v[:1], n[:1]))
+    assert math.isnan(an.halfway_speed(v[:2], n[:2]))  # two speeds: any drop is "halfway"
 
 
 @pytest.fixture(scope="module")

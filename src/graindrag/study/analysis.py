@@ -615,10 +615,11 @@ def fit_lift_speed(avg: xr.Dataset, part: str) -> xr.Dataset:
 # --------------------------------------------------------------------------- trail onset
 def halfway_speed(speeds: np.ndarray, values: np.ndarray) -> float:
     """First speed where ``values`` falls halfway from the slowest-speed value to the mean of
-    the fastest third; linear interpolation; NaN if it never falls (or < 2 points)."""
+    the fastest third; linear interpolation; NaN if it never falls, or below 3 points (with
+    two, the halfway point is their midpoint whatever the data)."""
     ok = np.isfinite(values)
     v, y = np.asarray(speeds, float)[ok], np.asarray(values, float)[ok]
-    if v.size < 2:
+    if v.size < 3:
         return math.nan
     order = np.argsort(v)
     v, y = v[order], y[order]
