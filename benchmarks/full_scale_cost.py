@@ -16,7 +16,7 @@ paired far-field runs in the same file (1 when the final default is live: then i
 as ``frozen_speedup_measured`` only).
 
     python benchmarks/full_scale_cost.py --probes DIR/runs.jsonl [--settle-cpu-s S] --json
-    python benchmarks/full_scale_cost.py --study STUDY_DIR --json   # a full-scale sweep's runs
+    python benchmarks/full_scale_cost.py --study SPEED_DIR [--study DEPTH_DIR] --json
 """
 
 from __future__ import annotations
@@ -54,46 +54,65 @@ def design_steps(preset: str, fraction: float | None) -> tuple[float, int, int]:
     return total, runs, grains
 
 
-def study_probes(study: Path) -> tuple[list[dict], float | None]:
-    """Probe rows from the finished run files of a study (``--study``), and the mean CPU
-    time of its settled beds scaled to 31,276 grains (None when it settled none)."""
+def study_probes(studies: list[Path]) -> tuple[list[dict], dict[int, float]]:
+    """Probe rows from the finished run files of full-scale studies (``--study``), and the
+    mean CPU seconds of their settled beds by grain count."""
     import xarray as xr
 
     from graindrag.io import ENGINE, list_results
 
     rows = []
-    for path in list_results(study / "runs"):  # complete result files only
-        with xr.open_dataset(path, engine=ENGINE) as ds:
-            a = dict(ds.attrs)
-        rows.append({
-            "key": f"{path.stem}/{a.get('far_field', 'live')}",
-            **{k: a[k] for k in ("speed", "steps", "grains", "cpu_s", "dt") if k in a},
-            "far_field": a.get("far_field", "live"),
-            **({"moving_fraction_mean": a["moving_fraction_mean"]}
-               if "moving_fraction_mean" in a else {}),
-        })  # fmt: skip
-    settles = [json.loads(p.read_text()) for p in (study / "beds").glob("settle-*.json")]
-    settle = [s["cpu_s"] * 31276 / s["grains"] for s in settles if "cpu_s" in s]
-    return rows, (float(np.mean(settle)) if settle else None)
+    settles: dict[int, list[float]] = {}
+    for study in studies:
+        for path in list_results(study / "runs"):  # complete result files only
+            with xr.open_dataset(path, engine=ENGINE) as ds:
+                a = dict(ds.attrs)
+            rows.append({
+                "key": f"{study.name}/{path.stem}/{a.get('far_field', 'live')}",
+                **{k: a[k] for k in ("speed", "steps", "grains", "cpu_s", "dt") if k in a},
+                "far_field": a.get("far_field", "live"),
+                **({"moving_fraction_mean": a["moving_fraction_mean"]}
+                   if "moving_fraction_mean" in a else {}),
+            })  # fmt: skip
+        for p in (study / "beds").glob("settle-*.json"):
+            rec = json.loads(p.read_text())
+            if "cpu_s" in rec:
+                settles.setdefault(int(rec["grains"]), []).append(float(rec["cpu_s"]))
+    return rows, {g: float(np.mean(v)) for g, v in settles.items()}
+
+
+def settle_cpu_s(grains: int, measured: dict[int, float], per_31276: float | None) -> float:
+    """CPU seconds to settle one bed of ``grains``: measured at that size if a study settled
+    one (a taller bed settles longer, so sizes are not scaled into each other), else
+    ``per_31276`` (or the measured beds, else 600 s) scaled by the number of grains."""
+    if per_31276 is None and grains in measured:
+        return measured[grains]
+    if per_31276 is None:
+        scaled = [cpu * 31276 / g for g, cpu in measured.items()]
+        per_31276 = float(np.mean(scaled)) if scaled else 600.0
+    return per_31276 * grains / 31276
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     source = ap.add_mutually_exclusive_group(required=True)
     source.add_argument("--probes", help="JSON lines of full-scale probe runs")
-    source.add_argument("--study", help="a full-scale study directory: its finished runs")
+    source.add_argument(
+        "--study",
+        action="append",
+        help="a full-scale study directory: its finished runs (repeat for several)",
+    )
     ap.add_argument("--settle-cpu-s", type=float, default=None,
-                    help="CPU seconds to settle one 31,276-grain bed (default: the study's "
-                         "measured settle-*.json, else 600)")
+                    help="CPU seconds to settle one 31,276-grain bed, scaled by grains for "
+                         "the other (default: the studies' measured settle-*.json per bed "
+                         "size, else 600)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.study:
-        rows, measured_settle = study_probes(Path(args.study))
+        rows, measured_settle = study_probes([Path(p) for p in args.study])
     else:
         rows = [json.loads(line) for line in Path(args.probes).read_text().splitlines() if line]
-        measured_settle = None
-    if args.settle_cpu_s is None:
-        args.settle_cpu_s = measured_settle if measured_settle is not None else 600.0
+        measured_settle = {}
     live = [r for r in rows if r.get("far_field", "live") == "live" and "cpu_s" in r]
     x = np.array([r["grains"] * r["steps"] for r in live], dtype=float)
     y = np.array([r["cpu_s"] for r in live])
@@ -117,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     for preset, tag in (("paper-speed", "speed"), ("paper-depth", "depth")):
         for label, fraction in (("final", final_fraction), ("baseline", 50.0)):
             ps, runs, grains = design_steps(preset, fraction)
-            settle = 5 * args.settle_cpu_s * grains / 31276
+            settle = 5 * settle_cpu_s(grains, measured_settle, args.settle_cpu_s)
             drag = runs * a + b * ps
             if label == "final" and final_frozen:
                 drag /= frozen_speedup
