@@ -217,3 +217,29 @@ def test_a_file_predating_an_option_at_its_default_still_matches(tmp_path: Path)
     assert config_mismatch(path, cfg) is None
     frozen = RunConfig.model_validate({"numerics": {"far_field": "frozen"}})
     assert config_mismatch(path, frozen) == "made without config.numerics.far_field"
+
+
+COMMITTED = Path(__file__).resolve().parents[2] / "docs" / "reproduction"
+
+
+@pytest.mark.parametrize("name", ["paper-speed-full", "paper-depth-full"])
+def test_committed_full_scale_records_report_from_their_files_alone(name, tmp_path) -> None:
+    """The records in docs/reproduction/ are what a reader redraws from: they must load,
+    agree with their own runs.csv, and give every report table (copied: report writes CSVs)."""
+    src = COMMITTED / name
+    if not (src / "runs.csv").exists():
+        pytest.skip(f"{name} is not committed yet")
+    record = tmp_path / name
+    record.mkdir()
+    for stem in ("runs.csv", "averaged.nc"):
+        shutil.copy(src / stem, record / stem)
+    runs = pd.read_csv(record / "runs.csv")
+    assert runs["drag_mean"].notna().all() and (runs["grains"] > 30000).all()  # full scale
+    tables = an.report_tables(record)
+    assert len(tables["runs"].dropna(subset=["drag_mean"])) == len(runs)
+    assert tables["cost"]["runs"][0] == len(runs)
+    # the seed averages are the runs' own values where one seed was run
+    one = tables["summary"][tables["summary"]["n_seeds"] == 1]
+    merged = one.merge(runs, on=["shape", "speed", "depth"])
+    assert len(one) > 0 and len(merged) == len(one)
+    np.testing.assert_allclose(merged["drag"], merged["drag_mean"], rtol=RTOL)
