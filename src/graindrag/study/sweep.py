@@ -369,7 +369,8 @@ def _axis_union(first: list[Any], second: list[Any]) -> list[Any]:
 
 
 def union_spec(old: StudySpec, new: StudySpec) -> StudySpec | None:
-    """The study two sweeps on one directory make together, or None if they are not one.
+    """The study two sweeps on one directory make together, or None if they are not one
+    (or their union is not a valid study).
 
     Sweeps of the same name, preset, scale and shared parameters are parts of one study
     (e.g. one shape first, the others later): its grid is the union of their axes, and
@@ -388,7 +389,10 @@ def union_spec(old: StudySpec, new: StudySpec) -> StudySpec | None:
     runs = list(old.runs)
     runs += [p for p in new.runs if p not in runs]
     data["runs"] = runs
-    return StudySpec.model_validate(data)
+    try:
+        return StudySpec.model_validate(data)
+    except ValueError:  # e.g. two speeds of the union would share a file name
+        return None
 
 
 def write_spec(spec: StudySpec, out: Path) -> Path:
