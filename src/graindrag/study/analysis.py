@@ -613,16 +613,21 @@ def fit_lift_speed(avg: xr.Dataset, part: str) -> xr.Dataset:
 
 
 # --------------------------------------------------------------------------- trail onset
+def _finite_sorted(x: np.ndarray, y: np.ndarray, *more: np.ndarray) -> list[np.ndarray]:
+    """``x, y, *more`` at the points where ``y`` is finite, in increasing ``x``."""
+    ok = np.isfinite(np.asarray(y, float))
+    cols = [np.asarray(a, float)[ok] for a in (x, y, *more)]
+    order = np.argsort(cols[0])
+    return [c[order] for c in cols]
+
+
 def halfway_speed(speeds: np.ndarray, values: np.ndarray) -> float:
     """First speed where ``values`` falls halfway from the slowest-speed value to the mean of
     the fastest third; linear interpolation; NaN if it never falls, or below 3 points (with
     two, the halfway point is their midpoint whatever the data)."""
-    ok = np.isfinite(values)
-    v, y = np.asarray(speeds, float)[ok], np.asarray(values, float)[ok]
+    v, y = _finite_sorted(speeds, values)
     if v.size < 3:
         return math.nan
-    order = np.argsort(v)
-    v, y = v[order], y[order]
     k = max(1, int(math.ceil(v.size / 3)))
     low, high = y[0], float(np.mean(y[-k:]))
     if not high < low:
@@ -658,12 +663,9 @@ def curve_extremum(x: np.ndarray, y: np.ndarray, kind: str) -> tuple[float, floa
     as it is, with ``interior`` False: the extremum may lie beyond the points run. NaN
     below 3 finite points.
     """
-    ok = np.isfinite(y)
-    xs, ys = np.asarray(x, float)[ok], np.asarray(y, float)[ok]
+    xs, ys = _finite_sorted(x, y)
     if xs.size < 3:
         return math.nan, math.nan, False
-    order = np.argsort(xs)
-    xs, ys = xs[order], ys[order]
     i = int(np.argmin(ys) if kind == "min" else np.argmax(ys))
     if i in (0, xs.size - 1):
         return float(xs[i]), float(ys[i]), False
@@ -685,13 +687,9 @@ def sign_change(
     Without error bars every nonzero point counts. NaN, NaN: no sign change.
     """
     e = np.zeros_like(np.asarray(y, float)) if err is None else np.asarray(err, float)
-    e = np.where(np.isfinite(e), e, 0.0)
-    ok = np.isfinite(y)
-    xs, ys, es = np.asarray(x, float)[ok], np.asarray(y, float)[ok], e[ok]
-    order = np.argsort(xs)
-    xs, ys, es = xs[order], ys[order], es[order]
-    sure = np.abs(ys) > sigmas * es
-    xs, ys = xs[sure & (ys != 0.0)], ys[sure & (ys != 0.0)]
+    xs, ys, es = _finite_sorted(x, y, np.where(np.isfinite(e), e, 0.0))
+    sure = (np.abs(ys) > sigmas * es) & (ys != 0.0)
+    xs, ys = xs[sure], ys[sure]
     for i in range(1, xs.size):
         if np.sign(ys[i]) != np.sign(ys[i - 1]):
             at = xs[i - 1] + ys[i - 1] / (ys[i - 1] - ys[i]) * (xs[i] - xs[i - 1])
