@@ -37,7 +37,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -503,23 +503,14 @@ def _fit_each(
     """``fit(x, y, sigma)`` of ``var`` against ``along`` for each combination of the other
     dims (sigma: the error bars where all are usable, else None); NaN below ``min_points``
     points or where the fit raises ``RuntimeError``/``ValueError`` (no convergence)."""
-    y_all = avg[var].transpose(..., along)
-    s_all = avg[f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"].transpose(..., along)
-    x = avg[along].values
-    other = [d for d in y_all.dims if d != along]
-    shape = tuple(avg.sizes[d] for d in other)
-    res = {
-        k: np.full(shape, np.nan)
-        for k in (*names, *(f"{n}_err" for n in names), "chi2_red", "n_points", "weighted")
-    }
-    for idx in np.ndindex(*shape):
-        y = y_all.values[idx]
-        s = s_all.values[idx]
+    cells = _Cells(avg, var, along)
+    res = cells.empty(*names, *(f"{n}_err" for n in names), "chi2_red", "n_points", "weighted")
+    for idx, x, y, s in cells:
         ok = np.isfinite(y)
         res["n_points"][idx] = ok.sum()
         if ok.sum() < min_points:
             continue
-        sigma = s[ok] if np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
+        sigma = s[ok] if s is not None and np.all(np.isfinite(s[ok]) & (s[ok] > 0)) else None
         try:
             result = fit(x[ok], y[ok], sigma)
         except (RuntimeError, ValueError):
@@ -528,10 +519,37 @@ def _fit_each(
             res[name][idx], res[f"{name}_err"][idx] = result[name]
         res["chi2_red"][idx] = result.chi2_red
         res["weighted"][idx] = float(result.weighted)
-    coords = {d: avg[d] for d in other}
-    out = xr.Dataset({k: (tuple(other), v) for k, v in res.items()}, coords=coords)
-    out.attrs.update(variable=var, along=along)
-    return out
+    return cells.dataset(res)
+
+
+class _Cells:
+    """The curves of ``var`` against ``along``, one per combination of the other grid dims:
+    iterating gives ``(index, x, y, error bars or None)``; :meth:`dataset` gathers per-cell
+    results into a Dataset over those dims."""
+
+    def __init__(self, avg: xr.Dataset, var: str, along: str) -> None:
+        self.y = avg[var].transpose(..., along)
+        err_name = f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"
+        self.err = avg[err_name].transpose(..., along) if err_name in avg else None
+        self.x = avg[along].values
+        self.dims = [d for d in self.y.dims if d != along]
+        self.shape = tuple(avg.sizes[d] for d in self.dims)
+        self.coords = {d: avg[d] for d in self.dims}
+        self.var, self.along = var, along
+
+    def empty(self, *keys: str) -> dict[str, np.ndarray]:
+        """One NaN array per result key, shaped like the cells."""
+        return {k: np.full(self.shape, np.nan) for k in keys}
+
+    def __iter__(self) -> Iterator[tuple[tuple[int, ...], np.ndarray, np.ndarray, Any]]:
+        for idx in np.ndindex(*self.shape):
+            err = self.err.values[idx] if self.err is not None else None
+            yield idx, self.x, self.y.values[idx], err
+
+    def dataset(self, res: dict[str, np.ndarray]) -> xr.Dataset:
+        out = xr.Dataset({k: (tuple(self.dims), v) for k, v in res.items()}, coords=self.coords)
+        out.attrs.update(variable=self.var, along=self.along)
+        return out
 
 
 def _model_text(names: Sequence[str], along: str) -> str:
@@ -704,28 +722,17 @@ def curve_features(avg: xr.Dataset, var: str, along: str) -> xr.Dataset:
     error bars) and ``n_points``. The paper's characteristic numbers are such points: the deep
     circle's lift turning at 82.4 cm/s, the half circle's lift minimum near D = 18.8 cm and
     its change of sign near D = 15 cm at 61.8 cm/s."""
-    y_all = avg[var].transpose(..., along)
-    err_name = f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"
-    e_all = avg[err_name].transpose(..., along) if err_name in avg else None
-    x = avg[along].values
-    other = [d for d in y_all.dims if d != along]
-    shape = tuple(avg.sizes[d] for d in other)
+    cells = _Cells(avg, var, along)
     keys = ("min_at", "min_value", "min_interior", "max_at", "max_value", "max_interior")
-    res = {k: np.full(shape, np.nan) for k in (*keys, "zero_at", "zero_direction", "n_points")}
-    for idx in np.ndindex(*shape):
-        y = y_all.values[idx]
+    res = cells.empty(*keys, "zero_at", "zero_direction", "n_points")
+    for idx, x, y, err in cells:
         res["n_points"][idx] = np.isfinite(y).sum()
         for kind in ("min", "max"):
             at, value, interior = curve_extremum(x, y, kind)
             res[f"{kind}_at"][idx], res[f"{kind}_value"][idx] = at, value
             res[f"{kind}_interior"][idx] = float(interior) if math.isfinite(at) else math.nan
-        err = e_all.values[idx] if e_all is not None else None
         res["zero_at"][idx], res["zero_direction"][idx] = sign_change(x, y, err)
-    out = xr.Dataset(
-        {k: (tuple(other), v) for k, v in res.items()}, coords={d: avg[d] for d in other}
-    )
-    out.attrs.update(variable=var, along=along)
-    return out
+    return cells.dataset(res)
 
 
 def rear_contact_fraction(avg: xr.Dataset) -> xr.DataArray:
