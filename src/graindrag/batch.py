@@ -137,6 +137,7 @@ class Broker:
                 self._cond.wait()
         if req.error is not None:
             raise req.error
+        assert req.result is not None  # a finished request without error has its result
         return req.result
 
     def _run_if_complete(self) -> None:

@@ -12,12 +12,19 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from .config import RunConfig
@@ -32,7 +39,7 @@ err = Console(stderr=True)
 
 
 def _progress_callback(progress: Progress):
-    tasks: dict[str, int] = {}
+    tasks: dict[str, TaskID] = {}
 
     def update(done: float, total: float, text: str) -> None:
         phase = text.split(",")[0]
@@ -78,7 +85,7 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     Console().print(_table(summary, "graindrag run"))
 
 
-def _fail(exc: Exception) -> None:
+def _fail(exc: Exception) -> NoReturn:
     err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
@@ -430,6 +437,8 @@ def impact(
     except (BedError, SimulationBlowup, ValueError) as exc:
         _fail(exc)
     _print_summary(result.summary, json_)
+
+
 @app.command()
 def movie(
     result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],

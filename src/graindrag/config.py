@@ -114,7 +114,7 @@ class Section(BaseModel):
     @classmethod
     def _no_booleans_for_numbers(cls, value: Any, info: ValidationInfo) -> Any:
         """pydantic would read ``true`` as 1.0 for a number: refuse it (found by fuzzing)."""
-        if isinstance(value, bool):
+        if isinstance(value, bool) and info.field_name is not None:
             annotation = cls.model_fields[info.field_name].annotation
             if bool not in (annotation, *get_args(annotation)):
                 raise ValueError(f"expected a number, got the boolean {value!r}")

@@ -18,6 +18,7 @@ import os
 import secrets
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import xarray as xr
@@ -41,7 +42,7 @@ COMPRESS_LEVEL = 4
 PARTIAL_SUFFIX = ".partial"
 
 
-def _default_engine() -> str:
+def _default_engine() -> Literal["h5netcdf", "netcdf4"]:
     """h5netcdf (needs h5py to write); the netCDF4 library writes the same HDF5-based format."""
     return "h5netcdf" if importlib.util.find_spec("h5py") is not None else "netcdf4"
 
@@ -117,7 +118,7 @@ def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     tmp = final.parent / f".{final.name}.{os.getpid()}-{secrets.token_hex(4)}{PARTIAL_SUFFIX}"
     try:
         with local_write_locks():
-            out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))  # type: ignore[call-overload]
+            out.to_netcdf(tmp, engine=ENGINE, encoding=_encoding(out))
         _fsync_path(tmp)
         os.replace(tmp, final)
     except BaseException:

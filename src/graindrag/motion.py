@@ -38,7 +38,9 @@ polygon of the exact outline, rescaled to its exact area). ``drag.intruder_mass`
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -71,7 +73,7 @@ MODES: dict[str, ModeSpec] = {
 }
 
 
-def check_locks(locks: tuple[str, ...] | list[str]) -> frozenset[str]:
+def check_locks(locks: Sequence[str]) -> frozenset[str]:
     """Validated lock names (a subset of ``x``, ``y``, ``rotation``)."""
     bad = [name for name in locks if name not in DOFS]
     if bad:
@@ -195,19 +197,25 @@ def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[
     if "rotation" not in locks:
         _check_centroid(outline)
     mass, inertia = mass_and_inertia(cfg, outline)
-    common = dict(mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder)
+    motion_with = partial(
+        Motion,
+        mode=d.motion,
+        mass=mass,
+        inertia=inertia,
+        gravity=d.gravity_on_intruder,
+        locks=locks,
+    )
     if d.motion == "velocity":
         ex, ey, _, _ = motion_axes(cfg)
-        return Motion(**common, locks=locks), (d.speed * ex, d.speed * ey)
+        return motion_with(), (d.speed * ex, d.speed * ey)
     if d.motion == "force":
-        return Motion(**common, force=tuple(d.force), locks=locks), (0.0, 0.0)
+        return motion_with(force=(float(d.force[0]), float(d.force[1]))), (0.0, 0.0)
     if d.motion == "spring":
         if d.spring_k is None:
             raise ValueError("drag.spring_k is required for drag.motion = 'spring' (N/m, > 0)")
-        motion = Motion(**common, spring_k=d.spring_k, anchor_velocity=(d.speed, 0.0), locks=locks)
-        return motion, (0.0, 0.0)
+        return motion_with(spring_k=d.spring_k, anchor_velocity=(d.speed, 0.0)), (0.0, 0.0)
     launch = tuple(float(v) for v in d.launch_velocity)
-    return Motion(**common, locks=locks), (launch[0], launch[1])
+    return motion_with(), (launch[0], launch[1])
 
 
 def lowest_point(outline: Outline, x: float, y: float, angle: float) -> float:

@@ -159,5 +159,5 @@ def write_movie(
 
         with iio.imopen(out, "w", plugin="pillow") as gif:
             for image in frames:
-                gif.write(image, duration=1000.0 / fps, loop=0)
+                gif.write(image, duration=1000.0 / fps, loop=0)  # type: ignore[call-arg]  # pillow's
     return out

@@ -334,7 +334,7 @@ def demo_figure(ds: xr.Dataset, index: int = -1) -> Figure:
     """One overview figure: drag and lift time series (left) and snapshot ``index`` with the
     angular profiles (right); without snapshots the right side shows only the profiles."""
     fig = Figure(figsize=(15.0, 5.5), layout="constrained")
-    left, right = fig.subfigures(1, 2, width_ratios=(1.0, 1.7))
+    left, right = fig.subfigures(1, 2, width_ratios=(1.0, 1.7))  # type: ignore[misc]  # an array
     _draw_time_series(left, ds)
     if "snapshot" in ds.dims and ds.sizes["snapshot"] > 0:
         _draw_snapshot_panel(right, ds, index, None, "force")

@@ -20,7 +20,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -77,7 +77,7 @@ class SimulationBlowup(RuntimeError):
 
 def available_threads() -> int:
     """Cores Numba may use (its configured maximum)."""
-    return int(numba.config.NUMBA_NUM_THREADS)
+    return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set at import
 
 
 def resolve_threads(threads: int | None) -> int:
@@ -244,9 +244,12 @@ class Simulation:
     def _check_frozen(self, numerics: Numerics, contact: Contact) -> None:
         """The frozen far field's parameters must keep frozen grains off the intruder and
         above the friction chatter (see kernels/farfield.py)."""
-        least = self.par[engine.PAR_IREACH] + numerics.intruder_skin + 4 * self.par[
-            engine.PAR_R_MAX
-        ] + numerics.skin
+        least = (
+            self.par[engine.PAR_IREACH]
+            + numerics.intruder_skin
+            + 4 * self.par[engine.PAR_R_MAX]
+            + numerics.skin
+        )
         if numerics.frozen_radius < least:
             raise ValueError(
                 f"numerics.frozen_radius={numerics.frozen_radius:g} m must be >= {least:.3g} m "
@@ -402,7 +405,7 @@ class Simulation:
         )
         return out
 
-    def set_state(self, saved: dict[str, object]) -> None:
+    def set_state(self, saved: dict[str, Any]) -> None:
         """Restore :meth:`get_state` output (same configuration and thread count)."""
         if saved["threads"] != self.threads:
             raise ValueError(

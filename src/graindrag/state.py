@@ -52,9 +52,9 @@ class GrainState:
         dyn = np.zeros((N_DYN, n))
         dyn[X] = x
         dyn[Y] = y
-        for row, arr, name in ((VX, vx, "vx"), (VY, vy, "vy"), (W, spin, "spin")):
-            if arr is not None:
-                a = np.asarray(arr, dtype=float)
+        for row, given, name in ((VX, vx, "vx"), (VY, vy, "vy"), (W, spin, "spin")):
+            if given is not None:
+                a = np.asarray(given, dtype=float)
                 if a.shape != (n,) or not np.all(np.isfinite(a)):
                     raise ValueError(f"{name} must be {n} finite values")
                 dyn[row] = a

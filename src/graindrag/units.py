@@ -35,7 +35,7 @@ def to_si(value: Any, unit: str) -> Any:
         pass
     ureg = registry()
     try:
-        quantity = ureg.Quantity(text)
+        quantity: Any = ureg.Quantity(text)
     except Exception as exc:  # pint raises several types for unparsable text
         raise ValueError(f"cannot read {value!r} as a quantity in {unit}: {exc}") from None
     target = ureg.Unit(unit)

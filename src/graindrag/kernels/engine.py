@@ -26,6 +26,7 @@ on per-grain rows ``gr`` (``layout.G_X`` ...: one 64-byte cache line per grain),
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -158,7 +159,7 @@ _TINY_R2 = 1e-300
 # jitted function that does not set ``fastmath`` inherits these flags when it is compiled as
 # a callee of the pair loop; anything but the contact law called from there must say
 # ``fastmath=False`` (the integrator must round the same everywhere, see _kicks_drift).
-_PAIR_JIT = dict(
+_PAIR_JIT: dict[str, Any] = dict(
     cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}
 )
 

@@ -295,8 +295,8 @@ def tables(grid: Grid, out: Path) -> xr.Dataset:
                 recs = groups.get((grid.speed, d))
                 if recs:
                     rho += [r["rho"] for r in recs]
-                    for key, v in _alpha(recs, grid.plate_length).items():
-                        arr[key][k, i, j] = v
+                    for key, value in _alpha(recs, grid.plate_length).items():
+                        arr[key][k, i, j] = value
     coords = {
         "depth": ("depth", np.array(grid.depths), {"units": "m", "long_name": "nominal depth"}),
         "beta": ("beta", np.array(grid.betas) * DEG, {"units": "rad"}),
@@ -321,7 +321,7 @@ def tables(grid: Grid, out: Path) -> xr.Dataset:
         ok = np.isfinite(v) & np.isfinite(w)
         wsum = w.where(ok).sum("depth", min_count=1)
         comb[comp] = (v.where(ok) * w.where(ok)).sum("depth", min_count=1) / wsum
-        comb[f"{comp}_err"] = 1.0 / np.sqrt(wsum)
+        comb[f"{comp}_err"] = 1.0 / wsum**0.5
         # one depth only or no error: plain mean
         plain = v.mean("depth", skipna=True)
         comb[comp] = comb[comp].fillna(plain)
@@ -366,7 +366,7 @@ def _check_table(grid: Grid, out: Path, table: xr.Dataset) -> xr.Dataset:
             err = math.hypot(fast[f"{key}_err"], s_e)
             rows.append((b, g, comp, s_v, fast[key], diff, diff / err if err > 0 else math.nan))
     n = len(rows)
-    col = list(zip(*rows, strict=True)) if rows else [[]] * 7
+    col: list[tuple[Any, ...]] = list(zip(*rows, strict=True)) if rows else [()] * 7
     return xr.Dataset(
         {
             "check_beta": ("check", np.array(col[0], dtype=float) * DEG, {"units": "rad"}),

@@ -10,7 +10,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 
@@ -20,7 +20,7 @@ rft_app = typer.Typer(
 )
 
 
-def _fail(exc: Exception) -> None:
+def _fail(exc: Exception) -> NoReturn:
     from rich.console import Console
     from rich.markup import escape
 
@@ -128,7 +128,7 @@ def predict_cmd(
         cfg = build_config(flat, str(config) if config else "the command line")
         if generic is not None:
             table = generic_table(generic)
-        else:
+        elif rft is not None:  # exactly one of the two is given (checked above)
             import xarray as xr
 
             if not rft.is_file():

@@ -271,7 +271,7 @@ def combine(study_dir: str | Path, *, fields: bool = True) -> xr.Dataset:
     seeds = sorted({p[3] for p in points})
     shape4 = (len(shapes), len(speeds), len(depths), len(seeds))
     dims = ("shape", "speed", "depth", "seed")
-    index = {
+    index: dict[str, dict[Any, int]] = {
         "shape": {s: i for i, s in enumerate(shapes)},
         "speed": {v: i for i, v in enumerate(speeds)},
         "depth": {v: i for i, v in enumerate(depths)},
@@ -764,8 +764,8 @@ def trail_onset(avg: xr.Dataset) -> xr.Dataset:
                 [[halfway_speed(v, arr[i, j]) for j in range(shape[1])] for i in range(shape[0])]
             ),
         )
-    for name in out.data_vars:
-        out[name].attrs["units"] = "m s-1"
+    for var in out.data_vars.values():
+        var.attrs["units"] = "m s-1"
     return out
 
 
@@ -779,7 +779,7 @@ def _frame(ds: xr.Dataset, columns: Sequence[str]):
 def _features_frame(avg: xr.Dataset, var: str, along: str):
     """:func:`curve_features` as a flat table, without the rows too short to have any."""
     feats = curve_features(avg, var, along)
-    df = _frame(feats, list(feats.data_vars))
+    df = _frame(feats, [str(n) for n in feats.data_vars])
     return df[df["n_points"] >= 3].reset_index(drop=True)
 
 
@@ -901,7 +901,7 @@ def report_tables(study_dir: str | Path) -> dict[str, Any]:
         "fit_lift_bottom_vs_speed": _frame(
             fit_lift_speed(avg, "bottom"), ["a", "a_err", "b", "b_err", "chi2_red", "n_points"]
         ),
-        "trail_onset": _frame(onset, list(onset.data_vars)),
+        "trail_onset": _frame(onset, [str(n) for n in onset.data_vars]),
         "lift_features_vs_speed": _features_frame(avg, "lift", "speed"),
         "lift_features_vs_depth": _features_frame(avg, "lift", "depth"),
         "cost": pd.DataFrame([cost_table(ds)]),

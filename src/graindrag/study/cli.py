@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 
@@ -29,18 +29,19 @@ def _console(stderr: bool = True):
     return Console(stderr=stderr)
 
 
-def _fail(exc: Exception) -> None:
+def _fail(exc: Exception) -> NoReturn:
     from rich.markup import escape
 
     _console().print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
 
-def _input_errors() -> tuple[type[Exception], ...]:
+def _input_errors(*others: type[Exception]) -> tuple[type[Exception], ...]:
+    """The errors of bad input (configuration, study spec), and ``others``."""
     from ..configure import InputError
     from .spec import SpecError
 
-    return (InputError, SpecError)
+    return (InputError, SpecError, *others)
 
 
 def sweep(
@@ -107,7 +108,7 @@ def sweep(
         )
         spec.check()
         out = out if out is not None else DEFAULT_ROOT / spec.name
-    except (*_input_errors(), ValueError) as exc:
+    except _input_errors(ValueError) as exc:
         _fail(exc)
     show = not quiet and sys.stderr.isatty()
     n = len(spec.points())
@@ -128,7 +129,7 @@ def sweep(
             "to do the rest"
         )
         raise typer.Exit(130) from None
-    except (*_input_errors(), OSError) as exc:
+    except _input_errors(OSError) as exc:
         _fail(exc)
     err.print(
         f"{summary.runs_total} runs: {summary.runs_done_now} done now, "

@@ -21,6 +21,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -34,7 +35,7 @@ from .analysis import average, fit_drag_depth, fit_drag_speed, fit_lift_speed, l
 __all__ = ["FIGURES", "Context", "FigureResult", "Skip", "draw_all", "draw_figure"]
 
 DEPTH_MARKERS = ("o", "s", "^", "D", "v", "<", ">", "p", "h", "*")
-PROFILE_STYLES = (
+PROFILE_STYLES: tuple[dict[str, Any], ...] = (
     {"ls": "-"},
     {"ls": ":"},
     {"ls": "--"},
@@ -82,7 +83,7 @@ class Context:
             raise Skip(f"no runs of shape {' or '.join(wanted)}")
         return present
 
-    def _has(self, **sel: object) -> bool:
+    def _has(self, **sel: Any) -> bool:
         return bool(np.isfinite(self.avg["drag"].sel(**sel).values).any())
 
     def pick(self, dim: str, targets: Sequence[float], label: str) -> list[float]:
@@ -99,7 +100,7 @@ class Context:
             chosen = []
             for t in targets:
                 free = [v for v in values if v not in chosen]
-                chosen.append(min(free, key=lambda v, t=t: abs(v - t)))
+                chosen.append(free[int(np.argmin([abs(v - t) for v in free]))])
         off = len(chosen) != len(targets) or any(
             abs(v - t) > NOTE_TOLERANCE * t for v, t in zip(chosen, targets, strict=False)
         )
@@ -159,7 +160,7 @@ def _errorbar(
     )
 
 
-def _series(avg: xr.Dataset, var: str, **sel: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _series(avg: xr.Dataset, var: str, **sel: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(coordinate, mean, sem) of ``var`` along the one dim left after ``sel``."""
     da = avg[var].sel(**sel)
     sem = avg[f"{var}_err" if f"{var}_err" in avg else f"{var}_sem"].sel(**sel)
@@ -217,15 +218,12 @@ def _vs_speed(
     var: str,
     ylabel: str,
     fit: xr.Dataset | None = None,
-    axes: Axes | None = None,
-    fig: Figure | None = None,
 ) -> Figure:
     """``var`` of ``shape`` against V for the caption's three depths (Figs. 3-5, 8-10)."""
     ctx.need("speed", 2, "speeds")
     (shape,) = ctx.shapes([shape])
     depths = ctx.pick("depth", (0.0375, 0.075, 0.15), "D")
-    if fig is None:
-        fig, (axes,) = _new()
+    fig, (axes,) = _new()
     drawn = 0
     for k, d in enumerate(depths):
         v, y, e = _series(ctx.avg, var, shape=shape, depth=d)
@@ -550,7 +548,7 @@ def _profiles(
     phi = ctx.avg["phi"].values / np.pi
     drawn = 0
     for k, v in enumerate(values):
-        prof = ctx.avg[var].sel(**sel, **{dim: v}).values
+        prof = ctx.avg[var].sel({**sel, dim: v}).values
         if not np.isfinite(prof).any():
             continue
         style = PROFILE_STYLES[k % len(PROFILE_STYLES)]
@@ -718,12 +716,12 @@ def fig15(ctx: Context) -> Figure:
     (speed,) = ctx.pick("speed", (2.68,), "V")
     (depth,) = ctx.pick("depth", (0.15,), "D")
     sel = {"shape": shape, "speed": speed, "depth": depth}
-    rho = ctx.avg["field_number_density"].sel(**sel).values
+    rho = ctx.avg["field_number_density"].sel(sel).values
     if not np.isfinite(rho).any():
         raise Skip(f"no fields at {ctx.speed_label(speed)}, {_depth_label(depth)}")
     fx, fy = CM * ctx.avg["field_x"].values, CM * ctx.avg["field_y"].values
-    vx = ctx.avg["field_vx"].sel(**sel).values - speed  # lab -> intruder frame
-    vy = ctx.avg["field_vy"].sel(**sel).values
+    vx = ctx.avg["field_vx"].sel(sel).values - speed  # lab -> intruder frame
+    vy = ctx.avg["field_vy"].sel(sel).values
     fig, (ax,) = _new(size=(6.5, 5.5))
     mesh = ax.pcolormesh(fx, fy, rho / CM**2, shading="nearest", cmap="Greys")
     fig.colorbar(mesh, ax=ax, label=r"grains per cm$^2$")

@@ -208,8 +208,8 @@ def export_study(study_dir: str | Path, out: str | Path, *, coarsen: int = 1) ->
     tmp_csv = out / f".{RUNS_CSV}.partial"
     table.to_csv(tmp_csv, index=False, float_format="%.10g")
 
-    names = np.array([Path(p).name if p else "" for p in ds["run_file"].values.ravel()])
-    names = ds["run_file"].copy(data=names.astype(object).reshape(ds["run_file"].shape))
+    file_names = np.array([Path(p).name if p else "" for p in ds["run_file"].values.ravel()])
+    names = ds["run_file"].copy(data=file_names.astype(object).reshape(ds["run_file"].shape))
     runs = ds.drop_vars(
         [n for n, v in ds.data_vars.items() if set(v.dims) - set(ds["drag_mean"].dims)]
         + [c for c in ("phi", "field_x", "field_y") if c in ds.coords]

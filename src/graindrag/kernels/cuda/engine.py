@@ -303,7 +303,7 @@ class BatchEngine:
         self._rebuild((nsteps > 0) | init)
         if init.any():
             sst = self._forces(init)
-            for s in np.flatnonzero(init & (sst[:, kern.SS_OV] > limit)):
+            for s in np.flatnonzero(init & (sst[:, kern.SS_OV] > limit)).tolist():
                 self._fail_overlap(s, sst, 0)
                 status[s] = OVERLAP_BLOWUP
                 alive[s] = False
@@ -321,7 +321,7 @@ class BatchEngine:
                 undo = bad & start
                 if undo.any():
                     self._undo(undo)
-                for s in np.flatnonzero(bad):
+                for s in np.flatnonzero(bad).tolist():
                     self._fail_speed(s, sst, step)
                     status[s] = NONFINITE
                     done[s] = step
@@ -334,12 +334,12 @@ class BatchEngine:
                 if need.any():
                     self._rebuild(need)
                 sst = self._forces(start)
-                for s in np.flatnonzero(start):
+                for s in np.flatnonzero(start).tolist():
                     self.systems[s].stats[S_STEPS] += 1
                 over = start & (sst[:, kern.SS_OV] > limit)
                 if over.any():
                     self._kick(over * kern.FINISH)
-                    for s in np.flatnonzero(over):
+                    for s in np.flatnonzero(over).tolist():
                         self._fail_overlap(s, sst, step + 1)
                         status[s] = OVERLAP_BLOWUP
                         done[s] = step + 1
@@ -347,8 +347,8 @@ class BatchEngine:
                     pending &= ~over
             step += 1
         done[alive] = nsteps[alive]
-        for s in self.systems:
-            s.stats[S_CAPACITY] = s.dyn.shape[1] * self.nbr_cap
+        for system in self.systems:
+            system.stats[S_CAPACITY] = system.dyn.shape[1] * self.nbr_cap
         return status, done
 
 
