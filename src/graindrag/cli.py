@@ -12,7 +12,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -27,6 +27,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from .cli_errors import fail as _fail
 from .config import RunConfig
 from .configure import InputError, build_config, default_output, load_toml, parse_sets
 
@@ -83,11 +84,6 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(json.dumps(_json_clean(summary), sort_keys=False))
         return
     Console().print(_table(summary, "graindrag run"))
-
-
-def _fail(exc: Exception) -> NoReturn:
-    err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
 
 
 def execute(

@@ -10,24 +10,16 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any
 
 import typer
+
+from ..cli_errors import fail as _fail
 
 Opt = typer.Option
 rft_app = typer.Typer(
     no_args_is_help=True, help="Resistive force theory: calibrate from plate drags, predict."
 )
-
-
-def _fail(exc: Exception) -> NoReturn:
-    from rich.console import Console
-    from rich.markup import escape
-
-    Console(stderr=True).print(
-        f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True
-    )
-    raise typer.Exit(2)
 
 
 @rft_app.command("calibrate")

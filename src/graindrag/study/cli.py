@@ -14,9 +14,11 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any
 
 import typer
+
+from ..cli_errors import fail as _fail
 
 Opt = typer.Option
 Arg = typer.Argument
@@ -27,13 +29,6 @@ def _console(stderr: bool = True):
     from rich.console import Console
 
     return Console(stderr=stderr)
-
-
-def _fail(exc: Exception) -> NoReturn:
-    from rich.markup import escape
-
-    _console().print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
 
 
 def _input_errors(*others: type[Exception]) -> tuple[type[Exception], ...]:
