@@ -156,6 +156,48 @@ def test_average_mean_and_sem_over_present_seeds() -> None:
     assert one["drag_sem"].item() == pytest.approx(0.2) and one["n_seeds"].item() == 1
 
 
+def _seeded_runs(values: np.ndarray, sems: np.ndarray) -> xr.Dataset:
+    """A combine-like dataset: every series gets ``values`` / ``sems`` of shape (cells, seeds)."""
+    cells, seeds = values.shape
+    dims = ("shape", "speed", "depth", "seed")
+    data = {}
+    for s in an.SUMMARY_SERIES:
+        data[f"{s}_mean"] = (dims, values.reshape(1, cells, 1, seeds))
+        data[f"{s}_sem"] = (dims, sems.reshape(1, cells, 1, seeds))
+    coords = {"shape": ["circle"], "speed": np.arange(1.0, cells + 1), "depth": [0.1]}
+    return xr.Dataset(data, coords={**coords, "seed": np.arange(seeds)})
+
+
+def test_seed_consistency_of_two_seeds_is_the_difference_in_its_errors() -> None:
+    values = np.array([[1.0, 1.5], [2.0, np.nan], [3.0, 2.0]])
+    sems = np.array([[0.1, 0.2], [0.1, 0.1], [0.3, 0.4]])
+    check = an.seed_consistency(_seeded_runs(values, sems))
+    chi2 = check["drag_chi2"].values.ravel()
+    assert chi2[0] == pytest.approx(0.5**2 / (0.1**2 + 0.2**2), rel=1e-12)
+    assert np.isnan(chi2[1]) and check["drag_dof"].values.ravel()[1] == 0  # one seed: no test
+    assert chi2[2] == pytest.approx(1.0 / 0.25, rel=1e-12)
+    table = an.seed_consistency_table(_seeded_runs(values, sems))
+    row = table[table["series"] == "lift"].iloc[0]
+    assert (row["cells"], row["dof"], row["cells_beyond_2"]) == (2, 2, 1)  # 5.0/1 > 4, 4.0/1 not
+    assert row["chi2_red"] == pytest.approx((5.0 + 4.0) / 2, rel=1e-12)
+
+
+def test_seed_consistency_detects_honest_and_understated_errors() -> None:
+    """Seeds drawn with scatter sigma: chi2/dof pools to 1 with sem = sigma and to 4 with
+    sem = sigma/2. 2,000 cells of three seeds give 4,000 dof, so chi2/dof has a standard
+    deviation of sqrt(2/4000) = 0.022; 0.1 is over four of them."""
+    rng = np.random.default_rng(7)
+    sigma = rng.uniform(0.05, 0.5, size=(2000, 1)) * np.ones((1, 3))
+    values = rng.normal(3.0, sigma)
+    honest = an.seed_consistency_table(_seeded_runs(values, sigma))
+    assert honest["chi2_red"].iloc[0] == pytest.approx(1.0, abs=0.1)
+    assert honest["dof"].iloc[0] == 4000
+    low = an.seed_consistency_table(_seeded_runs(values, sigma / 2))
+    assert low["chi2_red"].iloc[0] == pytest.approx(4.0, abs=0.4)
+    assert low["scatter_ratio"].iloc[0] == pytest.approx(2.0, abs=0.1)
+    assert an.seed_consistency_table(_seeded_runs(values[:, :1], sigma[:, :1])).empty
+
+
 def test_halfway_speed() -> None:
     v = np.array([0.1, 0.3, 0.5, 0.7, 0.9, 1.1])
     n = np.array([10.0, 9.0, 6.0, 4.0, 4.0, 4.0])  # low 10, plateau 4 -> target 7
@@ -222,6 +264,7 @@ def test_report_writes_csv(study) -> None:
             "trail_onset",
             "lift_features_vs_speed",
             "lift_features_vs_depth",
+            "seed_consistency",
             "cost",
         ]
     )
@@ -233,6 +276,9 @@ def test_report_writes_csv(study) -> None:
     assert len(runs) == 24 and runs["drag_mean"].notna().all()
     fit = pd.read_csv(study / "report" / "fit_drag_vs_depth.csv")
     assert len(fit) == 6 and fit["e"].notna().all()  # (shape, speed) pairs, 2 depths each
+    check = pd.read_csv(study / "report" / "seed_consistency.csv")
+    drag_check = check[check["series"] == "drag"].iloc[0]
+    assert drag_check["cells"] == 12 and drag_check["dof"] == 12  # 12 cells of two seeds
     cost = pd.read_csv(study / "report" / "cost.csv")
     assert cost["runs"][0] == 24 and cost["throughput_basis"][0] == "CPU time of whole runs"
     runs_cpu = runs["cpu_s"]

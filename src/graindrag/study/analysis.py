@@ -68,6 +68,8 @@ __all__ = [
     "linear_fit",
     "load_study",
     "report_tables",
+    "seed_consistency",
+    "seed_consistency_table",
     "sign_change",
     "trail_onset",
     "write_report",
@@ -378,6 +380,60 @@ def _seed_mean_sem(mean: xr.DataArray, own_sem: xr.DataArray | None) -> tuple[An
             single = own_sem.where(mean.notnull()).mean("seed", skipna=True)
             sem = xr.where(n == 1, single, sem)
     return m, sem, n
+
+
+def seed_consistency(ds: xr.Dataset) -> xr.Dataset:
+    """Whether the seeds scatter as much as the runs' own time-block errors say, per cell.
+
+    For each series ``X`` and grid cell with two or more seeds: ``X_chi2`` = sum over seeds of
+    ``(x_i - x_w)^2 / sem_i^2`` (``x_w`` the error-weighted mean) and ``X_dof`` = seeds - 1;
+    NaN and 0 where a cell has fewer than two seeds. For two seeds ``X_chi2`` is the squared
+    seed difference in units of its combined error, ``(x_1 - x_0)^2 / (sem_0^2 + sem_1^2)``.
+    Pooled over many cells (:func:`seed_consistency_table`), chi2/dof near 1 says the time
+    errors are honest error bars of a run; above 1, beds differ by more than they say (the
+    seed scatter dominates); below 1, they overstate it. This tests the ``X_err`` of
+    :func:`average` with few seeds, where the seed scatter alone is not a usable error.
+    """
+    out = xr.Dataset(coords={k: v for k, v in ds.coords.items() if "seed" not in v.dims})
+    for s in SUMMARY_SERIES:
+        x, sem = ds[f"{s}_mean"], ds[f"{s}_sem"]
+        w = (1.0 / sem**2).where(x.notnull() & (sem > 0))
+        n = w.count("seed")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            xw = (w * x).sum("seed") / w.sum("seed")
+            chi2 = (w * (x - xw) ** 2).sum("seed", min_count=1)
+        out[f"{s}_chi2"] = chi2.where(n >= 2)
+        out[f"{s}_dof"] = (n - 1).clip(min=0)
+    return out
+
+
+def seed_consistency_table(ds: xr.Dataset):
+    """:func:`seed_consistency` pooled over the cells with two or more seeds, a row per series:
+    ``cells``, ``dof``, ``chi2_red`` (sum of chi2 over sum of dof), ``scatter_ratio``
+    (its square root: the seed scatter in units of the time errors) and ``cells_beyond_2``
+    (cells whose chi2/dof exceeds 4, for two seeds a difference beyond 2 combined errors).
+    A series without any scatter (one the runs impose) has no row; the table is empty where
+    no cell has two seeds."""
+    import pandas as pd
+
+    check = seed_consistency(ds)
+    rows = []
+    for s in SUMMARY_SERIES:
+        chi2, dof = check[f"{s}_chi2"], check[f"{s}_dof"]
+        used = chi2.notnull() & (dof > 0)
+        cells = int(used.sum())
+        if cells == 0:
+            continue
+        total_chi2 = float(chi2.where(used).sum())
+        if total_chi2 == 0.0:  # imposed, not measured (the speed of a dragged intruder)
+            continue
+        total_dof = int(dof.where(used).sum())
+        chi2_red = total_chi2 / total_dof
+        beyond = int((chi2.where(used) / dof.where(used) > 4.0).sum())
+        rows.append((s, cells, total_dof, chi2_red, math.sqrt(chi2_red), beyond))
+    columns = ["series", "cells", "dof", "chi2_red", "scatter_ratio", "cells_beyond_2"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def average(ds: xr.Dataset) -> xr.Dataset:
@@ -904,6 +960,7 @@ def report_tables(study_dir: str | Path) -> dict[str, Any]:
         "trail_onset": _frame(onset, [str(n) for n in onset.data_vars]),
         "lift_features_vs_speed": _features_frame(avg, "lift", "speed"),
         "lift_features_vs_depth": _features_frame(avg, "lift", "depth"),
+        "seed_consistency": seed_consistency_table(ds),
         "cost": pd.DataFrame([cost_table(ds)]),
     }
     return tables

@@ -262,6 +262,24 @@ def _print_tables(tables: dict[str, Any]) -> None:
                 {1.0: "+", -1.0: "-"}.get(float(r["zero_direction"]), ""),
             )
         con.print(t)
+    check = tables.get("seed_consistency")
+    if check is not None and not check.empty:
+        t = Table(
+            title="seed scatter against the runs' time errors, over the cells with 2+ seeds "
+            "(chi2/dof ~ 1: honest error bars; > 1: beds differ more than the time errors say)"
+        )
+        for col in ("series", "cells", "dof", "chi2/dof", "scatter / error", "cells > 2 err"):
+            t.add_column(col, justify="left" if col == "series" else "right")
+        for _, r in check.iterrows():
+            t.add_row(
+                str(r["series"]),
+                str(int(r["cells"])),
+                str(int(r["dof"])),
+                _fmt(r["chi2_red"], 3),
+                _fmt(r["scatter_ratio"], 3),
+                str(int(r["cells_beyond_2"])),
+            )
+        con.print(t)
     cost = tables["cost"].iloc[0]
     t = Table(title="cost (core-hours; full presets projected from this study's throughput)")
     t.add_column("quantity")
