@@ -413,8 +413,8 @@ def seed_consistency_table(ds: xr.Dataset):
     ``cells``, ``dof``, ``chi2_red`` (sum of chi2 over sum of dof), ``scatter_ratio``
     (its square root: the seed scatter in units of the time errors) and ``cells_beyond_2``
     (cells whose chi2/dof exceeds 4, for two seeds a difference beyond 2 combined errors).
-    A series without any scatter (one the runs impose) has no row; the table is empty where
-    no cell has two seeds."""
+    A series without scatter to speak of (chi2/dof below 1e-6: one the runs impose) has no
+    row; the table is empty where no cell has two seeds."""
     import pandas as pd
 
     check = seed_consistency(ds)
@@ -426,10 +426,10 @@ def seed_consistency_table(ds: xr.Dataset):
         if cells == 0:
             continue
         total_chi2 = float(chi2.where(used).sum())
-        if total_chi2 == 0.0:  # imposed, not measured (the speed of a dragged intruder)
-            continue
         total_dof = int(dof.where(used).sum())
         chi2_red = total_chi2 / total_dof
+        if chi2_red < 1e-6:  # imposed, not measured (the speed of a dragged intruder)
+            continue
         beyond = int((chi2.where(used) / dof.where(used) > 4.0).sum())
         rows.append((s, cells, total_dof, chi2_red, math.sqrt(chi2_red), beyond))
     columns = ["series", "cells", "dof", "chi2_red", "scatter_ratio", "cells_beyond_2"]
