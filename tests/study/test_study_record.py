@@ -238,8 +238,11 @@ def test_committed_full_scale_records_report_from_their_files_alone(name, tmp_pa
     tables = an.report_tables(record)
     assert len(tables["runs"].dropna(subset=["drag_mean"])) == len(runs)
     assert tables["cost"]["runs"][0] == len(runs)
-    # the seed averages are the runs' own values where one seed was run
-    one = tables["summary"][tables["summary"]["n_seeds"] == 1]
-    merged = one.merge(runs, on=["shape", "speed", "depth"])
-    assert len(one) > 0 and len(merged) == len(one)
-    np.testing.assert_allclose(merged["drag"], merged["drag_mean"], rtol=RTOL)
+    # the seed averages are the means of the runs' own values (one seed: the run's value)
+    cells = ["shape", "speed", "depth"]
+    per_cell = runs.groupby(cells).agg(drag_runs=("drag_mean", "mean"), seeds=("seed", "nunique"))
+    run = tables["summary"][tables["summary"]["n_seeds"] > 0]
+    merged = run.merge(per_cell.reset_index(), on=cells)
+    assert len(run) > 0 and len(merged) == len(run) == len(per_cell)
+    np.testing.assert_array_equal(merged["n_seeds"], merged["seeds"])
+    np.testing.assert_allclose(merged["drag"], merged["drag_runs"], rtol=RTOL)
