@@ -420,17 +420,15 @@ def seed_consistency_table(ds: xr.Dataset):
     check = seed_consistency(ds)
     rows = []
     for s in SUMMARY_SERIES:
-        chi2, dof = check[f"{s}_chi2"], check[f"{s}_dof"]
-        used = chi2.notnull() & (dof > 0)
-        cells = int(used.sum())
+        chi2, dof = check[f"{s}_chi2"], check[f"{s}_dof"]  # chi2 is NaN where dof is 0
+        cells = int(chi2.count())
         if cells == 0:
             continue
-        total_chi2 = float(chi2.where(used).sum())
-        total_dof = int(dof.where(used).sum())
-        chi2_red = total_chi2 / total_dof
+        total_dof = int(dof.sum())
+        chi2_red = float(chi2.sum()) / total_dof
         if chi2_red < 1e-6:  # imposed, not measured (the speed of a dragged intruder)
             continue
-        beyond = int((chi2.where(used) / dof.where(used) > 4.0).sum())
+        beyond = int((chi2 / dof > 4.0).sum())
         rows.append((s, cells, total_dof, chi2_red, math.sqrt(chi2_red), beyond))
     columns = ["series", "cells", "dof", "chi2_red", "scatter_ratio", "cells_beyond_2"]
     return pd.DataFrame(rows, columns=columns)
