@@ -2,7 +2,9 @@
 # Refresh the committed full-scale record while the studies grow: export each study's compact
 # record (runs.csv, averaged.nc) into docs/reproduction/<study>-full/ and redraw its figures
 # from that record alone (fig02 ... fig25 and the Froude versions *_fr, PNG only; not those of
-# the snapshot figures 16 and 19, which have no speed axis). Nothing else:
+# the snapshot figures 16 and 19, which have no speed axis). It exports with --merge: the
+# runs of the committed record that the study no longer holds are kept (a study holding them
+# all is exported alone), so a study swept on a fresh machine adds its seeds. Nothing else:
 # no runs are started, nothing is committed.
 #
 #   docs/reproduction/update.sh [SPEED_STUDY_DIR [DEPTH_STUDY_DIR]]
@@ -28,7 +30,7 @@ for pair in "paper-speed-full=$speed" "paper-depth-full=$depth"; do
         continue
     fi
     out="$here/$name"
-    "${cmd[@]}" export-study "$study" --out "$out" "${opts[@]}"
+    "${cmd[@]}" export-study "$study" --out "$out" --merge "${opts[@]}"
     "${cmd[@]}" figures "$out" --out "$out"
     "${cmd[@]}" figures "$out" --vs fr --out "$out"
     rm -f "$out"/fig*.pdf  # PNGs are committed; the PDFs of snapshots run to megabytes

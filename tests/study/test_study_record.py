@@ -246,3 +246,91 @@ def test_committed_full_scale_records_report_from_their_files_alone(name, tmp_pa
     assert len(run) > 0 and len(merged) == len(run) == len(per_cell)
     np.testing.assert_array_equal(merged["n_seeds"], merged["seeds"])
     np.testing.assert_allclose(merged["drag"], merged["drag_runs"], rtol=RTOL)
+
+
+# --------------------------------------------------------------------------- merging
+def test_pooled_seed_statistics_equal_the_direct_ones() -> None:
+    """Mean and standard error of seeds split into two sets, each kept as (mean, SE, count),
+    pool to the direct mean and SE of all of them, cells with 0, 1 or many seeds on a side."""
+    import xarray as xr
+
+    rng = np.random.default_rng(7)
+    x = xr.DataArray(rng.normal(3.0, 2.0, (40, 5)), dims=("cell", "seed"))
+    x = x.where(rng.random((40, 5)) > 0.3)  # missing runs: 0-5 seeds per cell and side
+    direct = an._seed_mean_sem(x, None)
+    left = an._seed_mean_sem(x.isel(seed=slice(0, 2)), None)
+    right = an._seed_mean_sem(x.isel(seed=slice(2, 5)), None)
+    mean, sem, n = rec._pooled(left, right)
+    np.testing.assert_array_equal(n.values, direct[2].values)
+    np.testing.assert_allclose(mean.values, direct[0].values, rtol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(sem.values, direct[1].values, rtol=1e-10, equal_nan=True)
+    assert np.isnan(sem.values[n.values < 2]).all() and np.isnan(mean.values[n.values == 0]).all()
+
+
+def _study_of_seed(grid_study: Path, seed: int, out: Path) -> Path:
+    """A study directory holding the runs of one seed of the grid study (and its bed costs)."""
+    (out / "runs").mkdir(parents=True)
+    for path in (grid_study / "runs").glob(f"*-s{seed}.nc"):
+        shutil.copy(path, out / "runs" / path.name)
+    (out / "beds").mkdir()
+    for path in (grid_study / "beds").glob("settle-*.json"):
+        shutil.copy(path, out / "beds" / path.name)
+    return out
+
+
+def test_a_record_grows_by_merging_new_seeds_into_it(grid_study, tmp_path) -> None:
+    """Seed 0 exported, its run files gone, seed 1 merged in: the same runs.csv, report tables
+    and averages (profiles and fields included) as the export of both seeds at once."""
+    import xarray as xr
+
+    whole = tmp_path / "whole"
+    rec.export_study(grid_study, whole)
+    record = tmp_path / "grown"
+    first = rec.export_study(_study_of_seed(grid_study, 0, tmp_path / "s0"), record)
+    assert first["runs"] == 12 and first["runs_merged"] == 0
+    shutil.rmtree(tmp_path / "s0")
+    study_1 = _study_of_seed(grid_study, 1, tmp_path / "s1")
+    res = CliRunner().invoke(app, ["export-study", str(study_1), "--out", str(record), "--merge"])
+    assert res.exit_code == 0, res.output
+    assert "24 of 24 planned runs (12 kept from the record)" in res.output
+    shutil.rmtree(study_1)
+    want, got = pd.read_csv(whole / "runs.csv"), pd.read_csv(record / "runs.csv")
+    _same_table(want, got, "runs.csv")
+    a, b = an.report_tables(whole), an.report_tables(record)
+    for name in a:
+        _same_table(a[name], b[name], name)
+    with (
+        xr.open_dataset(whole / "averaged.nc") as fa,
+        xr.open_dataset(record / "averaged.nc") as fb,
+    ):
+        assert set(fa.data_vars) == set(fb.data_vars)
+        for name in fa.data_vars:
+            x, y = fa[name].values, fb[name].values
+            if x.dtype.kind == "f":
+                scale = float(np.nanmax(np.abs(x))) if np.isfinite(x).any() else 0.0
+                np.testing.assert_allclose(
+                    y, x, rtol=RTOL, atol=RTOL * scale, equal_nan=True, err_msg=name
+                )
+            else:
+                np.testing.assert_array_equal(y, x, err_msg=name)
+    drawn = draw_all(record, only=["fig02", "fig15"], out=tmp_path / "figs")
+    assert [r.skipped for r in drawn] == [None, None]
+
+
+def test_merging_refuses_shared_runs_and_other_settings(grid_study, tmp_path) -> None:
+    record = tmp_path / "record"
+    rec.export_study(_study_of_seed(grid_study, 0, tmp_path / "s0"), record)
+    both = tmp_path / "both"
+    shutil.copytree(grid_study / "runs", both / "runs")
+    sorted((both / "runs").glob("*-s0.nc"))[0].unlink()  # shares 11 of the record's 12 runs
+    with pytest.raises(ValueError, match="holds 11 of the record's 12 runs"):
+        rec.export_study(both, record, merge=True)
+    # a study holding every run of the record is exported alone
+    assert rec.export_study(grid_study, record, merge=True)["runs_merged"] == 0
+    rec.export_study(_study_of_seed(grid_study, 0, tmp_path / "t0"), record)
+    other = _study_of_seed(grid_study, 1, tmp_path / "t1")
+    dt = float(an.combine(other, fields=False).attrs["config.numerics.dt_fraction"])
+    for path in (other / "runs").glob("*.nc"):
+        _set_attrs(path, **{"config.numerics.dt_fraction": 2 * dt})
+    with pytest.raises(ValueError, match=r"differ in settings: numerics\.dt_fraction"):
+        rec.export_study(other, record, merge=True)

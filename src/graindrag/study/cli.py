@@ -343,15 +343,21 @@ def export_study(
     study_dir: Annotated[Path, Arg(help="a study directory written by graindrag sweep")],
     out: Annotated[Path, Opt(help="record folder, e.g. docs/reproduction/paper-speed-full")],
     coarsen: Annotated[int, Opt(help="average the flow fields over N x N cells")] = 1,
+    merge: Annotated[
+        bool,
+        Opt("--merge", help="keep the runs of the record in --out the study lacks (new seeds)"),
+    ] = False,
 ) -> None:
-    """Write a study's compact record (runs.csv, averaged.nc); report and figures read it."""
+    """Write a study's compact record (runs.csv, averaged.nc); report and figures read it.
+
+    With --merge, a record whose run files are gone grows by the new runs of a study."""
     from .record import export_study as export
     from .record import summary_line
 
     if not study_dir.is_dir():
         _fail(ValueError(f"{study_dir} is not a directory"))
     try:
-        result = export(study_dir, out, coarsen=coarsen)
+        result = export(study_dir, out, coarsen=coarsen, merge=merge)
     except (ValueError, OSError) as exc:
         _fail(exc)
     _console().print(summary_line(result), highlight=False, soft_wrap=True)

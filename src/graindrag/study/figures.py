@@ -649,9 +649,9 @@ def fig22(ctx: Context) -> Figure:
 # --------------------------------------------------------------------------- fields, runs
 def _open_run(ctx: Context, path: str) -> xr.Dataset | None:
     """A run's result file, or in a compact record the extract of it kept there (None when
-    the record kept none)."""
+    the record kept none); a record being extended by new runs has both."""
     record = ctx.ds.attrs.get("compact_record")
-    if record:
+    if record and not Path(path).is_file():
         from .record import read_extract
 
         return read_extract(record, path)

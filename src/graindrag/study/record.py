@@ -18,10 +18,22 @@ run files, so ``graindrag report DIR`` and ``graindrag figures DIR`` give the sa
 figures from the record alone (float32 rounding aside: ~1e-7 relative). Fields can be
 coarsened (``coarsen`` cells into one, a plain mean of the cells that hold grains) where a
 study's fields would make the file too big to commit.
+
+A record can also be *extended*: ``export_study(study, out, merge=True)`` keeps the runs of
+the record already in ``out`` that the study does not hold (new seeds of the same design,
+run on a fresh machine after the old run files were lost) and writes one record of both. The
+per-run scalars are kept run by run (group ``runs``), so every scalar average, error and fit
+is exactly what an export of all the run files would give. Profiles and fields are kept only
+as seed averages; they are pooled from (mean, standard error, seeds) of each side: exact for
+the profiles (the sum of squared deviations is recovered from the standard error), and for
+the fields a seed-count-weighted mean, where ``<field>_seeds`` (written since merging exists)
+counts the seeds that had grains in a cell; an older record without it counts ``n_seeds``
+wherever the cell is finite, which errs only in cells that some beds left empty.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -30,9 +42,12 @@ import numpy as np
 import xarray as xr
 
 from ..io import ENGINE
+from ..physics import froude
 from .analysis import (
     FIELDS,
+    PROFILES,
     _frame,
+    _seed_mean_sem,
     _settle_cost_per_grain,
     average,
     combine,
@@ -127,12 +142,14 @@ def _coarsened(avg: xr.Dataset, coarsen: int) -> xr.Dataset:
 
 
 def _float32(ds: xr.Dataset) -> tuple[xr.Dataset, dict[str, dict[str, Any]]]:
-    """Data variables as float32 (coordinates kept), and their compressed encoding."""
+    """Float data variables as float32 (coordinates kept), and the compressed encoding of
+    every numeric one."""
     out = ds.copy()
     encoding: dict[str, dict[str, Any]] = {}
     for name, var in ds.data_vars.items():
         if np.issubdtype(var.dtype, np.floating):
             out[name] = var.astype(np.float32)
+        if np.issubdtype(var.dtype, np.number):
             encoding[str(name)] = dict(COMPRESSION)
     return out, encoding
 
@@ -180,13 +197,193 @@ def _plain_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def export_study(study_dir: str | Path, out: str | Path, *, coarsen: int = 1) -> dict[str, Any]:
+def _run_scalars(ds: xr.Dataset) -> xr.Dataset:
+    """The per-run scalars of a :func:`combine` dataset (no profiles, fields or their coords)."""
+    per_run = set(ds["drag_mean"].dims)
+    return ds.drop_vars(
+        [n for n, v in ds.data_vars.items() if set(v.dims) - per_run]
+        + [c for c in ("phi", "field_x", "field_y") if c in ds.coords]
+    )
+
+
+def _field_seeds(ds: xr.Dataset, coarsen: int) -> dict[str, xr.DataArray]:
+    """Per field, the seeds with a value in each cell (after coarsening: the most of a block)."""
+    out = {}
+    for name in FIELDS:
+        if name in ds:
+            count = ds[name].count("seed")
+            if coarsen > 1:
+                window = {"field_y": coarsen, "field_x": coarsen}
+                count = count.coarsen(window, boundary="trim").max()
+            out[f"{name}_seeds"] = count.astype(np.uint8)
+    return out
+
+
+def _pooled(
+    a: tuple[xr.DataArray, xr.DataArray, xr.DataArray],
+    b: tuple[xr.DataArray, xr.DataArray, xr.DataArray],
+) -> tuple[xr.DataArray, xr.DataArray, xr.DataArray]:
+    """(mean, standard error, count) over the seeds of two disjoint sets of seeds, each given
+    as (mean, standard error ``std(ddof=1)/sqrt(n)``, count): the pairwise update of the sum of
+    squared deviations (Chan, Golub & LeVeque), so the result equals the direct one. An error
+    is NaN below two seeds, a mean NaN without any, as :func:`~.analysis.average` has them."""
+    m_a, s_a, n_a, m_b, s_b, n_b = xr.align(*a, *b, join="outer")
+    n_a, n_b = n_a.fillna(0), n_b.fillna(0)
+    m_a, m_b = m_a.where(n_a > 0, 0.0), m_b.where(n_b > 0, 0.0)
+
+    def squares(sem: xr.DataArray, n: xr.DataArray) -> xr.DataArray:
+        return xr.where(n >= 2, (n - 1) * n * sem.fillna(0.0) ** 2, 0.0)
+
+    n = n_a + n_b
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = ((n_a * m_a + n_b * m_b) / n).where(n > 0)
+        m2 = squares(s_a, n_a) + squares(s_b, n_b) + (m_b - m_a) ** 2 * n_a * n_b / n
+        sem = ((m2 / (n - 1)) ** 0.5 / n**0.5).where(n >= 2)
+    return mean, sem, n
+
+
+def _union_runs(old: xr.Dataset, new: xr.Dataset) -> xr.Dataset:
+    """The per-run scalars of both on the union grid: a run from ``new`` where it has one,
+    else from ``old``; ``run_file`` and ``far_field`` "" where neither has the run."""
+    old, new = xr.align(old, new, join="outer")
+    in_new = new["drag_mean"].notnull()
+    out = new.copy()
+    for name in set(old.data_vars) | set(new.data_vars):
+        if name not in new:
+            out[name] = old[name]
+        elif name in old:
+            out[name] = xr.where(in_new, new[name], old[name])
+    for name in ("run_file", "far_field"):
+        values = out[name].values
+        out[name] = out[name].copy(
+            data=np.array(
+                [v if isinstance(v, str) else "" for v in values.ravel()], dtype=object
+            ).reshape(values.shape)
+        )
+    g, d_i = float(new.attrs["gravity"]), float(new.attrs["d_intruder"])
+    froudes = [froude(float(v), g, d_i) for v in out["speed"].values]
+    return out.assign_coords(froude=("speed", froudes, new["froude"].attrs))
+
+
+def _config_difference(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """The ``config.*`` attrs that both hold with different values."""
+    keys = sorted(k for k in old.keys() & new.keys() if k.startswith("config."))
+    return [
+        f"{k[7:]}: {old[k]!r} (record) vs {new[k]!r} (study)"
+        for k in keys
+        if str(old[k]) != str(new[k])
+    ]
+
+
+def _merged(
+    ds: xr.Dataset, avg: xr.Dataset, record: Path, coarsen: int
+) -> tuple[xr.Dataset, xr.Dataset] | None:
+    """The study (``ds``, ``avg`` of :func:`combine`, :func:`average`) joined with the compact
+    record at ``record``: the per-run dataset (scalars) and the average with coarsened fields
+    and ``<field>_seeds``. None when the study holds every run of the record (export it
+    alone). Raises ValueError when they differ in settings or field cells, or share only some
+    runs (a shared run's profiles cannot be taken out of the record's averages)."""
+    old, old_avg = read_compact(record)
+    diff = _config_difference(old.attrs, ds.attrs)
+    if diff:
+        raise ValueError(
+            f"the study and the record {record} differ in settings: " + "; ".join(diff)
+        )
+    old_coarsen = int(old_avg.attrs.get("field_coarsen", 1))
+    if "field_x" in old_avg.dims and old_coarsen != coarsen:
+        raise ValueError(
+            f"coarsen must be the record's own ({old_coarsen}) to merge into it, got {coarsen}"
+        )
+    new = _run_scalars(ds)
+    both = xr.align(
+        old["drag_mean"].notnull(), new["drag_mean"].notnull(), join="outer", fill_value=False
+    )
+    shared, in_old = both[0] & both[1], both[0]
+    if bool(shared.any()):
+        if bool((shared == in_old).all()):
+            return None
+        raise ValueError(
+            f"the study holds {int(shared.sum())} of the record's {int(in_old.sum())} runs: "
+            "merge only new runs (e.g. new seeds), or export a study holding all of them"
+        )
+    runs = _union_runs(old, new)
+    runs.attrs = dict(ds.attrs)
+    runs.attrs["runs_present"] = int(runs["drag_mean"].count())
+    runs.attrs["runs_planned"] = int(np.prod([runs.sizes[d] for d in runs["drag_mean"].dims]))
+    runs.attrs["compact_record"] = str(record / AVERAGED_NC)  # extracts of the record's runs
+    merged = average(runs)
+
+    old_n = old_avg["n_seeds"].fillna(0)
+    for name in PROFILES:
+        if name in old_avg and name in ds:
+            n_old = old_n.where(old_avg[name].notnull(), 0)
+            m, sem, _ = _pooled(
+                (old_avg[name], old_avg[f"{name}_sem"], n_old), _seed_mean_sem(ds[name], None)
+            )
+            merged[name], merged[f"{name}_sem"] = m, sem
+        elif name in old_avg:  # the study has none: the record's stand
+            merged[name], merged[f"{name}_sem"] = old_avg[name], old_avg[f"{name}_sem"]
+    new_fields = _coarsened(avg, coarsen)
+    counts = _field_seeds(ds, coarsen)
+    for name in FIELDS:
+        if name in old_avg and name not in new_fields:  # a study too big to hold its fields
+            merged[name] = old_avg[name]
+            if f"{name}_seeds" in old_avg:
+                merged[f"{name}_seeds"] = old_avg[f"{name}_seeds"]
+        elif name in old_avg:
+            if not all(
+                old_avg[c].shape == new_fields[c].shape
+                and np.allclose(old_avg[c].values, new_fields[c].values)
+                for c in ("field_x", "field_y")
+            ):
+                raise ValueError(
+                    f"the study's field cells differ from those of the record {record}"
+                )
+            n_old = old_avg.get(f"{name}_seeds", old_n.where(old_avg[name].notnull(), 0))
+            n_new = counts[f"{name}_seeds"]
+            m, _, n = _pooled(
+                (old_avg[name], xr.full_like(old_avg[name], np.nan), n_old.astype(float)),
+                (new_fields[name], xr.full_like(new_fields[name], np.nan), n_new.astype(float)),
+            )
+            merged[name], merged[f"{name}_seeds"] = m, n.astype(np.uint8)
+    merged.attrs = dict(runs.attrs)
+    if coarsen > 1:
+        merged.attrs["field_coarsen"] = coarsen
+    seeds_old, seeds_new = int(old.sizes["seed"]), int(ds.sizes["seed"])
+    costs = [
+        (old.attrs.get("settle_core_s_per_grain", math.nan), seeds_old),
+        (_settle_cost_per_grain(Path(ds.attrs["study_dir"])), seeds_new),
+    ]
+    known = [(c, w) for c, w in costs if math.isfinite(float(c))]
+    runs.attrs["settle_core_s_per_grain"] = (
+        sum(c * w for c, w in known) / sum(w for _, w in known) if known else math.nan
+    )
+    return runs, merged
+
+
+def _extract_of(path: str, record: str | None) -> xr.Dataset:
+    """A run's extract: from its result file where it exists, else from the record merged."""
+    if Path(path).is_file() or record is None:
+        return _extract(path)
+    ext = read_extract(record, path)
+    if ext is None:
+        raise ValueError(f"neither {path} nor the record {record} holds that run")
+    return ext
+
+
+def export_study(
+    study_dir: str | Path, out: str | Path, *, coarsen: int = 1, merge: bool = False
+) -> dict[str, Any]:
     """Write ``runs.csv`` and ``averaged.nc`` of a study into ``out`` (see the module doc).
 
-    Raises ValueError when the study mixes settings (:func:`~.analysis.combine`), has no
-    finished run, or ``out`` is the study directory itself. Files are written whole and then
-    renamed, so a record committed while an export runs is never half-written. Returns the
-    paths, the number of runs and the size of ``averaged.nc``.
+    With ``merge``, the runs of the record already in ``out`` that the study lacks are kept
+    (see the module doc); a study holding all of them is exported alone, and without a
+    record in ``out`` merging is a plain export. Raises ValueError when the study mixes
+    settings (:func:`~.analysis.combine`) or differs from the record merged, has no finished
+    run, or ``out`` is the study directory itself. Files are written whole and then renamed,
+    so a record committed while an export runs is never half-written. Returns the paths, the
+    number of runs (``runs_merged``: those kept from the record) and the size of
+    ``averaged.nc``.
     """
     study_dir, out = Path(study_dir), Path(out)
     if not (isinstance(coarsen, int) and 1 <= coarsen <= 64):
@@ -199,8 +396,19 @@ def export_study(study_dir: str | Path, out: str | Path, *, coarsen: int = 1) ->
     if ds.attrs["runs_present"] == 0:
         raise ValueError(f"no finished runs in {study_dir}")
     avg = average(ds)
+    joined = _merged(ds, avg, out, coarsen) if merge and is_compact(out) else None
+    ds_new_runs = int(ds["drag_mean"].count())
+    if joined is None:
+        ds.attrs["settle_core_s_per_grain"] = _settle_cost_per_grain(study_dir)
+        root = _coarsened(avg, coarsen).assign(_field_seeds(ds, coarsen))
+        runs = _run_scalars(ds)
+        merged_runs = 0
+    else:
+        runs, root = joined
+        ds, avg = runs, root
+        merged_runs = int(runs["drag_mean"].count()) - int(ds_new_runs)
+    record = ds.attrs.get("compact_record")
     used = _runs_used(ds, avg)
-    ds.attrs["settle_core_s_per_grain"] = _settle_cost_per_grain(study_dir)
     out.mkdir(parents=True, exist_ok=True)
 
     table = runs_table(ds)
@@ -210,20 +418,18 @@ def export_study(study_dir: str | Path, out: str | Path, *, coarsen: int = 1) ->
 
     file_names = np.array([Path(p).name if p else "" for p in ds["run_file"].values.ravel()])
     names = ds["run_file"].copy(data=file_names.astype(object).reshape(ds["run_file"].shape))
-    runs = ds.drop_vars(
-        [n for n, v in ds.data_vars.items() if set(v.dims) - set(ds["drag_mean"].dims)]
-        + [c for c in ("phi", "field_x", "field_y") if c in ds.coords]
-    ).assign(run_file=names)
-    runs.attrs = _plain_attrs(ds.attrs)
-    root, encoding = _float32(_coarsened(avg, coarsen))
-    root.attrs = _plain_attrs(dict(ds.attrs, **root.attrs, runs_exported=int(len(table))))
+    runs = runs.assign(run_file=names)
+    runs.attrs = _plain_attrs({k: v for k, v in ds.attrs.items() if k != "compact_record"})
+    root, encoding = _float32(root)
+    root.attrs = _plain_attrs(dict(runs.attrs, **root.attrs, runs_exported=int(len(table))))
+    root.attrs.pop("compact_record", None)
     nc_path = out / AVERAGED_NC
     tmp_nc = out / f".{AVERAGED_NC}.partial"
     tmp_nc.unlink(missing_ok=True)
     root.to_netcdf(tmp_nc, engine=ENGINE, encoding=encoding)
     runs.to_netcdf(tmp_nc, mode="a", group=RUNS_GROUP, engine=ENGINE, encoding=_compressed(runs))
     for path in used:
-        ext, enc = _float32(_extract(path))
+        ext, enc = _float32(_extract_of(path, record))
         ext.attrs = _plain_attrs(ext.attrs)
         group = f"{EXTRACTS_GROUP}/{Path(path).stem}"
         ext.to_netcdf(tmp_nc, mode="a", group=group, engine=ENGINE, encoding=enc)
@@ -233,6 +439,7 @@ def export_study(study_dir: str | Path, out: str | Path, *, coarsen: int = 1) ->
         "runs_csv": csv_path,
         "averaged_nc": nc_path,
         "runs": int(len(table)),
+        "runs_merged": merged_runs,
         "runs_planned": int(ds.attrs["runs_planned"]),
         "extracts": len(used),
         "averaged_mb": nc_path.stat().st_size / 1e6,
@@ -292,8 +499,9 @@ def read_extract(record: str | Path, run_file: str) -> xr.Dataset | None:
 
 def summary_line(result: dict[str, Any]) -> str:
     """One line for the console: runs exported of those planned, extracts, file size."""
+    kept = f" ({result['runs_merged']} kept from the record)" if result.get("runs_merged") else ""
     return (
-        f"{result['runs']} of {result['runs_planned']} planned runs -> {result['runs_csv']}, "
+        f"{result['runs']} of {result['runs_planned']} planned runs{kept} -> {result['runs_csv']}, "
         f"{result['averaged_nc']} ({result['averaged_mb']:.2f} MB, "
         f"{result['extracts']} run extracts)"
     )
