@@ -334,3 +334,19 @@ def test_merging_refuses_shared_runs_and_other_settings(grid_study, tmp_path) ->
         _set_attrs(path, **{"config.numerics.dt_fraction": 2 * dt})
     with pytest.raises(ValueError, match=r"differ in settings: numerics\.dt_fraction"):
         rec.export_study(other, record, merge=True)
+
+
+def test_the_depth_record_numbers_script_reads_the_committed_record(capsys) -> None:
+    """docs/reproduction/depth_numbers.py prints the numbers the depth section quotes, from
+    the committed record alone; it must keep running as the record grows."""
+    import runpy
+
+    record = COMMITTED / "paper-depth-full"
+    if not (record / "runs.csv").exists():
+        pytest.skip("paper-depth-full is not committed yet")
+    script = runpy.run_path(str(COMMITTED / "depth_numbers.py"))
+    script["main"](record)
+    text = capsys.readouterr().out
+    runs = len(pd.read_csv(record / "runs.csv"))
+    assert f"{runs} runs, seeds" in text and "[seed check]" in text
+    assert "circle > inverted > half at" in text
