@@ -317,17 +317,32 @@ def test_a_record_grows_by_merging_new_seeds_into_it(grid_study, tmp_path) -> No
     assert [r.skipped for r in drawn] == [None, None]
 
 
-def test_merging_refuses_shared_runs_and_other_settings(grid_study, tmp_path) -> None:
+def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> None:
+    """A study sharing runs with the record (a sweep that went on after an export) adds only
+    its new runs: the result equals the export of all; a shared run that differs, or other
+    settings, are refused."""
+    whole = tmp_path / "whole"
+    rec.export_study(grid_study, whole)
     record = tmp_path / "record"
     rec.export_study(_study_of_seed(grid_study, 0, tmp_path / "s0"), record)
-    both = tmp_path / "both"
-    shutil.copytree(grid_study / "runs", both / "runs")
-    sorted((both / "runs").glob("*-s0.nc"))[0].unlink()  # shares 11 of the record's 12 runs
-    with pytest.raises(ValueError, match="holds 11 of the record's 12 runs"):
-        rec.export_study(both, record, merge=True)
+    going_on = tmp_path / "going-on"
+    shutil.copytree(grid_study / "runs", going_on / "runs")
+    (going_on / "beds").mkdir()
+    for path in (grid_study / "beds").glob("settle-*.json"):
+        shutil.copy(path, going_on / "beds" / path.name)
+    sorted((going_on / "runs").glob("*-s0.nc"))[0].unlink()  # 11 of the record's 12, + seed 1
+    result = rec.export_study(going_on, record, merge=True)
+    assert result["runs"] == 24 and result["runs_merged"] == 1
+    for name, table in an.report_tables(whole).items():
+        _same_table(table, an.report_tables(record)[name], name)
     # a study holding every run of the record is exported alone
     assert rec.export_study(grid_study, record, merge=True)["runs_merged"] == 0
+
     rec.export_study(_study_of_seed(grid_study, 0, tmp_path / "t0"), record)
+    changed = sorted((going_on / "runs").glob("*-s0.nc"))[0]
+    _set_attrs(changed, drag_mean=1.5)
+    with pytest.raises(ValueError, match=r"1 runs in both .* differ \(drag_mean; e.g. "):
+        rec.export_study(going_on, record, merge=True)
     other = _study_of_seed(grid_study, 1, tmp_path / "t1")
     dt = float(an.combine(other, fields=False).attrs["config.numerics.dt_fraction"])
     for path in (other / "runs").glob("*.nc"):

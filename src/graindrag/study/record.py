@@ -275,14 +275,30 @@ def _config_difference(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     ]
 
 
-def _merged(
-    ds: xr.Dataset, avg: xr.Dataset, record: Path, coarsen: int
-) -> tuple[xr.Dataset, xr.Dataset] | None:
-    """The study (``ds``, ``avg`` of :func:`combine`, :func:`average`) joined with the compact
-    record at ``record``: the per-run dataset (scalars) and the average with coarsened fields
-    and ``<field>_seeds``. None when the study holds every run of the record (export it
-    alone). Raises ValueError when they differ in settings or field cells, or share only some
-    runs (a shared run's profiles cannot be taken out of the record's averages)."""
+#: Per-run values a run shared by a study and a record must agree in (float64 in both).
+SHARED_CHECK = ("drag_mean", "lift_mean", "contacts_mean", "steps")
+
+
+def _without(ds: xr.Dataset, runs: xr.DataArray) -> xr.Dataset:
+    """``ds`` with the runs where ``runs`` is True removed (NaN, ``run_file`` "")."""
+    out = ds.copy()
+    for name, var in ds.data_vars.items():
+        if "seed" not in var.dims:
+            continue
+        if var.dtype == object:
+            out[name] = var.where(~runs, "")
+        else:
+            out[name] = var.where(~runs)
+    return out
+
+
+def _merged(ds: xr.Dataset, record: Path, coarsen: int) -> tuple[xr.Dataset, xr.Dataset] | None:
+    """The study (``ds`` of :func:`combine`) joined with the compact record at ``record``:
+    the per-run dataset (scalars) and the average with coarsened fields and
+    ``<field>_seeds``. Runs that both hold must be the same runs (equal summaries) and are
+    kept as the record has them, so a study that goes on after a merge merges again. None
+    when the study holds every run of the record (export it alone). Raises ValueError when
+    they differ in settings, field cells or a shared run."""
     old, old_avg = read_compact(record)
     diff = _config_difference(old.attrs, ds.attrs)
     if diff:
@@ -294,18 +310,26 @@ def _merged(
         raise ValueError(
             f"coarsen must be the record's own ({old_coarsen}) to merge into it, got {coarsen}"
         )
-    new = _run_scalars(ds)
-    both = xr.align(
-        old["drag_mean"].notnull(), new["drag_mean"].notnull(), join="outer", fill_value=False
+    in_old, in_new = xr.align(
+        old["drag_mean"].notnull(), ds["drag_mean"].notnull(), join="outer", fill_value=False
     )
-    shared, in_old = both[0] & both[1], both[0]
-    if bool(shared.any()):
-        if bool((shared == in_old).all()):
-            return None
-        raise ValueError(
-            f"the study holds {int(shared.sum())} of the record's {int(in_old.sum())} runs: "
-            "merge only new runs (e.g. new seeds), or export a study holding all of them"
-        )
+    shared = in_old & in_new
+    if bool(shared.any()) and bool((shared == in_old).all()):
+        return None
+    shared = shared.reindex_like(ds["drag_mean"], fill_value=False)
+    for name in SHARED_CHECK:
+        a, b = xr.align(old[name], ds[name], join="right")
+        differ = shared & ~np.isclose(a, b, rtol=1e-9, atol=0.0)
+        if bool(differ.any()):
+            first = ds["run_file"].where(differ, drop=True).values.ravel()
+            raise ValueError(
+                f"{int(differ.sum())} runs in both the study and the record {record} differ "
+                f"({name}; e.g. {Path(str(first[0])).name}): export the study alone to "
+                "replace the record, or move those runs out"
+            )
+    ds = _without(ds, shared)
+    avg = average(ds)
+    new = _run_scalars(ds)
     runs = _union_runs(old, new)
     runs.attrs = dict(ds.attrs)
     runs.attrs["runs_present"] = int(runs["drag_mean"].count())
@@ -395,18 +419,17 @@ def export_study(
     ds = combine(study_dir, fields=True)
     if ds.attrs["runs_present"] == 0:
         raise ValueError(f"no finished runs in {study_dir}")
-    avg = average(ds)
-    joined = _merged(ds, avg, out, coarsen) if merge and is_compact(out) else None
-    ds_new_runs = int(ds["drag_mean"].count())
+    joined = _merged(ds, out, coarsen) if merge and is_compact(out) else None
     if joined is None:
+        avg = average(ds)
         ds.attrs["settle_core_s_per_grain"] = _settle_cost_per_grain(study_dir)
         root = _coarsened(avg, coarsen).assign(_field_seeds(ds, coarsen))
         runs = _run_scalars(ds)
         merged_runs = 0
     else:
         runs, root = joined
+        merged_runs = int(runs["drag_mean"].count()) - int(ds["drag_mean"].count())
         ds, avg = runs, root
-        merged_runs = int(runs["drag_mean"].count()) - int(ds_new_runs)
     record = ds.attrs.get("compact_record")
     used = _runs_used(ds, avg)
     out.mkdir(parents=True, exist_ok=True)
