@@ -21,7 +21,9 @@ study's fields would make the file too big to commit.
 
 A record can also be *extended*: ``export_study(study, out, merge=True)`` keeps the runs of
 the record already in ``out`` that the study does not hold (new seeds of the same design,
-run on a fresh machine after the old run files were lost) and writes one record of both. The
+run on a fresh machine after the old run files were lost) and writes one record of both
+(runs that both hold must agree and are taken from the record, so a sweep that goes on after
+an export merges again). The
 per-run scalars are kept run by run (group ``runs``), so every scalar average, error and fit
 is exactly what an export of all the run files would give. Profiles and fields are kept only
 as seed averages; they are pooled from (mean, standard error, seeds) of each side: exact for
