@@ -68,9 +68,7 @@ def test_frozen_grain_acts_as_a_grain_held_in_place() -> None:
     held = int(np.flatnonzero(live.state.ids == 1)[0])
     live.state.prop[INV_M, held] = 0.0
     live.state.prop[INV_I, held] = 0.0
-    frozen = Simulation(
-        _two_grains(), dt=DT, gravity=0.0, numerics=_numerics(wake_fraction=10.0)
-    )
+    frozen = Simulation(_two_grains(), dt=DT, gravity=0.0, numerics=_numerics(wake_fraction=10.0))
     _freeze_by_hand(frozen, 1, scale=1e6)  # never wakes: a 1e7 N departure is needed
     touched = False
     for _ in range(200):

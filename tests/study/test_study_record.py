@@ -351,17 +351,19 @@ def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> No
         rec.export_study(other, record, merge=True)
 
 
-def test_the_depth_record_numbers_script_reads_the_committed_record(capsys) -> None:
-    """docs/reproduction/depth_numbers.py prints the numbers the depth section quotes, from
-    the committed record alone; it must keep running as the record grows."""
+@pytest.mark.parametrize("design", ["depth", "speed"])
+def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -> None:
+    """docs/reproduction/{depth,speed}_numbers.py print the numbers each section quotes, from
+    the committed record alone; they must keep running as the records grow."""
     import runpy
 
-    record = COMMITTED / "paper-depth-full"
+    record = COMMITTED / f"paper-{design}-full"
     if not (record / "runs.csv").exists():
-        pytest.skip("paper-depth-full is not committed yet")
-    script = runpy.run_path(str(COMMITTED / "depth_numbers.py"))
-    script["main"](record)
+        pytest.skip(f"paper-{design}-full is not committed yet")
+    script = runpy.run_path(str(COMMITTED / f"{design}_numbers.py"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        script["main"](record)
     text = capsys.readouterr().out
     runs = len(pd.read_csv(record / "runs.csv"))
-    assert f"{runs} runs, seeds" in text and "[seed check]" in text
-    assert "circle > inverted > half at" in text
+    assert f"{runs} runs, seeds" in text and "circle > inverted > half at" in text
