@@ -23,9 +23,9 @@ A record can also be *extended*: ``export_study(study, out, merge=True)`` keeps 
 the record already in ``out`` that the study does not hold (new seeds of the same design,
 run on a fresh machine after the old run files were lost) and writes one record of both
 (runs that both hold must agree and are taken from the record, so a sweep that goes on after
-an export merges again). The
-per-run scalars are kept run by run (group ``runs``), so every scalar average, error and fit
-is exactly what an export of all the run files would give. Profiles and fields are kept only
+an export merges again). The per-run scalars are kept run by run (group ``runs``), so every
+scalar average, error and fit is exactly what an export of all the run files would give.
+Profiles and fields are kept only
 as seed averages; they are pooled from (mean, standard error, seeds) of each side: exact for
 the profiles (the sum of squared deviations is recovered from the standard error), and for
 the fields a seed-count-weighted mean, where ``<field>_seeds`` (written since merging exists)
