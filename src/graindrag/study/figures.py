@@ -28,7 +28,6 @@ import xarray as xr
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ..io import read_result
 from ..plotting import CM, INTRUDER_COLOR, draw_snapshot, outline_patch, save
 from .analysis import average, fit_drag_depth, fit_drag_speed, fit_lift_speed, load_study
 
@@ -649,13 +648,10 @@ def fig22(ctx: Context) -> Figure:
 # --------------------------------------------------------------------------- fields, runs
 def _open_run(ctx: Context, path: str) -> xr.Dataset | None:
     """A run's result file, or in a compact record the extract of it kept there (None when
-    the record kept none); a record being extended by new runs has both."""
-    record = ctx.ds.attrs.get("compact_record")
-    if record and not Path(path).is_file():
-        from .record import read_extract
+    the record kept none)."""
+    from .record import open_run
 
-        return read_extract(record, path)
-    return read_result(path)
+    return open_run(path, ctx.ds.attrs.get("compact_record"))
 
 
 def _run_dataset(ctx: Context, shape: str, speed: float, depth: float) -> xr.Dataset:

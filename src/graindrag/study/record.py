@@ -62,6 +62,7 @@ __all__ = [
     "RUN_COLUMNS",
     "export_study",
     "is_compact",
+    "open_run",
     "read_compact",
     "read_extract",
     "runs_table",
@@ -164,11 +165,12 @@ def _compressed(ds: xr.Dataset) -> dict[str, dict[str, Any]]:
     }
 
 
-def _extract(path: str) -> xr.Dataset:
-    """What the single-run figures read of one result file (last snapshot only)."""
-    from ..io import read_result
-
-    run = read_result(path)
+def _extract(path: str, record: str | None = None) -> xr.Dataset:
+    """What the single-run figures read of one run (last snapshot only): from its result
+    file, or where that is gone, from the extract the record being merged into keeps."""
+    run = open_run(path, record)
+    if run is None:
+        raise ValueError(f"neither {path} nor the record {record} holds that run")
     keep = [n for n in (*EXTRACT_TIME, *EXTRACT_STATIC, *EXTRACT_SNAPSHOT) if n in run]
     out = run[keep]
     if "snapshot" in out.dims and out.sizes["snapshot"] > 0:
@@ -347,8 +349,6 @@ def _merged(ds: xr.Dataset, record: Path, coarsen: int) -> tuple[xr.Dataset, xr.
                 (old_avg[name], old_avg[f"{name}_sem"], n_old), _seed_mean_sem(ds[name], None)
             )
             merged[name], merged[f"{name}_sem"] = m, sem
-        elif name in old_avg:  # the study has none: the record's stand
-            merged[name], merged[f"{name}_sem"] = old_avg[name], old_avg[f"{name}_sem"]
     new_fields = _coarsened(avg, coarsen)
     counts = _field_seeds(ds, coarsen)
     for name in FIELDS:
@@ -385,16 +385,6 @@ def _merged(ds: xr.Dataset, record: Path, coarsen: int) -> tuple[xr.Dataset, xr.
         sum(c * w for c, w in known) / sum(w for _, w in known) if known else math.nan
     )
     return runs, merged
-
-
-def _extract_of(path: str, record: str | None) -> xr.Dataset:
-    """A run's extract: from its result file where it exists, else from the record merged."""
-    if Path(path).is_file() or record is None:
-        return _extract(path)
-    ext = read_extract(record, path)
-    if ext is None:
-        raise ValueError(f"neither {path} nor the record {record} holds that run")
-    return ext
 
 
 def export_study(
@@ -454,7 +444,7 @@ def export_study(
     root.to_netcdf(tmp_nc, engine=ENGINE, encoding=encoding)
     runs.to_netcdf(tmp_nc, mode="a", group=RUNS_GROUP, engine=ENGINE, encoding=_compressed(runs))
     for path in used:
-        ext, enc = _float32(_extract_of(path, record))
+        ext, enc = _float32(_extract(path, record))
         ext.attrs = _plain_attrs(ext.attrs)
         group = f"{EXTRACTS_GROUP}/{Path(path).stem}"
         ext.to_netcdf(tmp_nc, mode="a", group=group, engine=ENGINE, encoding=enc)
@@ -520,6 +510,17 @@ def read_extract(record: str | Path, run_file: str) -> xr.Dataset | None:
             return _float64(f.load())
     except (OSError, KeyError, ValueError):
         return None
+
+
+def open_run(path: str, record: str | None) -> xr.Dataset | None:
+    """A run's result file where it exists, else the extract of it that the compact record
+    ``record`` (an ``averaged.nc``) keeps; None when the record keeps none. A record being
+    extended by new runs (``merge``) has both kinds."""
+    if record and not Path(path).is_file():
+        return read_extract(record, path)
+    from ..io import read_result
+
+    return read_result(path)
 
 
 def summary_line(result: dict[str, Any]) -> str:
