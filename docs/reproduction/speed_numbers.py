@@ -5,8 +5,9 @@
 The speed design's companion of ``depth_numbers.py`` (same conventions: weighted fits of
 :mod:`graindrag.study.analysis` with sigma = ``X_err``, extrema as parabola vertices, sign
 changes at 2 error bars, "SE" = |value| / ``X_err``): the curves along speed of every series,
-the drag laws over the speed ranges the text names, the drag against depth, the shape ratios,
-the lift features, the leading-side share of the contacts and the trail onsets.
+the drag laws over the speed ranges the text names, the drag against depth and its curvature,
+the shape ratios, the lift features, the leading-side share of the contacts, the trail onsets,
+the cost per seed and the seed check.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from graindrag.study import analysis as an
@@ -101,6 +103,22 @@ def main(record: Path) -> None:
             )
         )
 
+    print("\n[drag against depth: curvature] drag at 7.5 cm minus the chord through 3.75 and 15 cm")
+    drag = avg["drag"]
+    chord = drag.sel(depth=0.0375) + (drag.sel(depth=0.15) - drag.sel(depth=0.0375)) / 3
+    bend = drag.sel(depth=0.075) - chord
+    for shape in SHAPES:
+        b = bend.sel(shape=shape)
+        share = (b / drag.sel(shape=shape, depth=0.075)).values
+        print(
+            f"  {shape} (mN, share of the drag): "
+            + ", ".join(
+                f"{v:g}: {x * 1e3:+.0f} ({s:+.0%})"
+                for v, x, s in zip(speeds_cm, b.values, share, strict=True)
+                if np.isfinite(x)
+            )
+        )
+
     print("\n[shape order and ratios]")
     drag = avg["drag"]
     circle, half, inv = (drag.sel(shape=s) for s in SHAPES)
@@ -181,6 +199,22 @@ def main(record: Path) -> None:
                     for name in ("v_contacts", "v_rear_contacts", "v_wake_density")
                 )
             )
+
+    print("\n[cost per seed] from runs.csv")
+    runs = pd.read_csv(record / "runs.csv")
+    for seed, r in runs.groupby("seed"):
+        per_speed = r.groupby("speed")["cpu_s"].agg(["min", "max"])
+        print(
+            f"  seed {seed}: {len(r)} runs, {r['cpu_s'].sum() / 3600:.2f} core-h, "
+            f"{(r['grains'] * r['steps']).sum() / r['cpu_s'].sum():.3g} particle-steps/CPU s, "
+            f"drag loop {r['drag_cpu_s'].sum() / r['cpu_s'].sum():.1%}; CPU s per run by speed: "
+            + ", ".join(
+                f"{v * 100:g}: {lo:.0f}-{hi:.0f}"
+                for v, lo, hi in zip(
+                    per_speed.index, per_speed["min"], per_speed["max"], strict=True
+                )
+            )
+        )
 
     if len(seeds) > 1:
         print("\n[seed check] graindrag report's seed_consistency table")
