@@ -144,6 +144,12 @@ def main(record: Path) -> None:
 
     print("\n[seed check] graindrag report's seed_consistency table")
     print(an.seed_consistency_table(ds).to_string(index=False))
+    for label, shallow in (("3.75-15 cm", True), ("18.75-37.5 cm", False)):
+        depths = ds["depth"].values
+        sub = ds.sel(depth=depths[(depths <= 0.151) == shallow])
+        table = an.seed_consistency_table(sub)
+        print(f"  {label}:")
+        print(table[table["series"].isin(["drag", "lift"])].to_string(index=False))
     check = an.seed_consistency(ds)
     ratio = (check["lift_chi2"] / check["lift_dof"]).stack(cell=("shape", "speed", "depth"))
     worst = ratio.dropna("cell").sortby(ratio.dropna("cell"), ascending=False)[:6]

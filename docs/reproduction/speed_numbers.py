@@ -219,6 +219,13 @@ def main(record: Path) -> None:
     if len(seeds) > 1:
         print("\n[seed check] graindrag report's seed_consistency table")
         print(an.seed_consistency_table(ds).to_string(index=False))
+        # the depth design's speeds (61.8, 164.8, 247.2 cm/s), for its seed check by depth
+        sub = ds.sel(
+            speed=[v for v in ds["speed"].values if round(v * 100, 1) in (61.8, 164.8, 247.2)]
+        )
+        table = an.seed_consistency_table(sub)
+        print("  at 61.8, 164.8 and 247.2 cm/s only:")
+        print(table[table["series"].isin(["drag", "lift"])].to_string(index=False))
 
 
 if __name__ == "__main__":
