@@ -120,7 +120,6 @@ def main(record: Path) -> None:
         )
 
     print("\n[shape order and ratios]")
-    drag = avg["drag"]
     circle, half, inv = (drag.sel(shape=s) for s in SHAPES)
     order = (circle > inv) & (inv > half)
     print(f"  circle > inverted > half at {int(order.sum())} of {order.size} points")
