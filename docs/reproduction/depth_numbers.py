@@ -58,6 +58,7 @@ def main(record: Path) -> None:
     print(f"{record}: {int(ds['drag_mean'].count())} runs, seeds {seeds}")
     print(f"cells by seeds present: {np.unique(avg['n_seeds'].values, return_counts=True)}")
     per_seed = {s: seed_average(ds, s) for s in seeds}
+    last, rest = seeds[-1], an.average(ds.sel(seed=seeds[:-1]))
 
     print("\n[drag linear in D] c + e D over all depths (N/m), first step vs slope beyond 7.5 cm")
     fits = an.fit_drag_depth(avg)
@@ -113,6 +114,14 @@ def main(record: Path) -> None:
                     f"    seed {s}: min at {m_lo:.1f}, max at {m_hi:.1f}, sign change "
                     f"{z:.1f} cm; {', '.join(f'{x:+.3f}' for x in ys)}"
                 )
+            _, yl, el = curve(per_seed[last], "lift", shape, v)
+            _, yr, er = curve(rest, "lift", shape, v)
+            gap = np.abs(yl - yr)
+            j = int(np.nanargmax(gap))
+            print(
+                f"    seed {last} against the mean of the others: at most {gap[j]:.3f} N "
+                f"({gap[j] / np.hypot(el[j], er[j]):.1f} combined errors) at {d[j]:g} cm"
+            )
             i = int(np.nanargmax(y))
             print(f"    after the maximum ({d[i]:g} cm): {line(d, y, e, d[i])}")
             print(f"    from 11.25 cm: {line(d, y, e, 11.25)}")
@@ -156,6 +165,25 @@ def main(record: Path) -> None:
     for c in worst:
         shape, v, d = c["cell"].item()
         print(f"  lift chi2/dof {float(c):.1f}: {shape} {v * 100:.1f} cm/s {d * 100:.2f} cm")
+    chi2 = check["lift_chi2"].stack(cell=("shape", "speed", "depth")).dropna("cell")
+    dof = check["lift_dof"].stack(cell=("shape", "speed", "depth")).sel(cell=chi2["cell"])
+    shallow = chi2["depth"] <= 0.151
+    c_sh, d_sh = chi2.where(shallow, drop=True), dof.where(shallow, drop=True)
+    top = int(np.argmax(c_sh.values))
+    shape, v, d = c_sh["cell"][top].item()
+    share = float(c_sh[top] / c_sh.sum())
+    without = float((c_sh.sum() - c_sh[top]) / (d_sh.sum() - d_sh[top])) ** 0.5
+    runs = ds.sel(shape=shape, speed=v, depth=d)
+    print(
+        f"  the worst shallow cell ({shape} {v * 100:.1f} cm/s {d * 100:.2f} cm) holds "
+        f"{100 * share:.0f}% of the shallow lift chi2; the shallow scatter ratio without it "
+        f"{without:.2f}; its seeds: "
+        + ", ".join(
+            f"{float(m):.3f} +- {float(s):.3f}"
+            for m, s in zip(runs["lift_mean"].values, runs["lift_sem"].values, strict=True)
+            if np.isfinite(m)
+        )
+    )
 
 
 if __name__ == "__main__":
