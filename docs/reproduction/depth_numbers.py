@@ -117,11 +117,14 @@ def main(record: Path) -> None:
             _, yl, el = curve(per_seed[last], "lift", shape, v)
             _, yr, er = curve(rest, "lift", shape, v)
             gap = np.abs(yl - yr)
-            j = int(np.nanargmax(gap))
-            print(
-                f"    seed {last} against the mean of the others: at most {gap[j]:.3f} N "
-                f"({gap[j] / np.hypot(el[j], er[j]):.1f} combined errors) at {d[j]:g} cm"
-            )
+            if np.isnan(gap).all():
+                print(f"    seed {last}: no runs on this curve yet")
+            else:
+                j = int(np.nanargmax(gap))
+                print(
+                    f"    seed {last} against the mean of the others: at most {gap[j]:.3f} N "
+                    f"({gap[j] / np.hypot(el[j], er[j]):.1f} combined errors) at {d[j]:g} cm"
+                )
             i = int(np.nanargmax(y))
             print(f"    after the maximum ({d[i]:g} cm): {line(d, y, e, d[i])}")
             print(f"    from 11.25 cm: {line(d, y, e, 11.25)}")
