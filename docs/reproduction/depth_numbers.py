@@ -163,13 +163,12 @@ def main(record: Path) -> None:
         print(f"  {label}:")
         print(table[table["series"].isin(["drag", "lift"])].to_string(index=False))
     check = an.seed_consistency(ds)
-    ratio = (check["lift_chi2"] / check["lift_dof"]).stack(cell=("shape", "speed", "depth"))
-    worst = ratio.dropna("cell").sortby(ratio.dropna("cell"), ascending=False)[:6]
-    for c in worst:
-        shape, v, d = c["cell"].item()
-        print(f"  lift chi2/dof {float(c):.1f}: {shape} {v * 100:.1f} cm/s {d * 100:.2f} cm")
     chi2 = check["lift_chi2"].stack(cell=("shape", "speed", "depth")).dropna("cell")
     dof = check["lift_dof"].stack(cell=("shape", "speed", "depth")).sel(cell=chi2["cell"])
+    ratio = chi2 / dof
+    for c in ratio.sortby(ratio, ascending=False)[:6]:
+        shape, v, d = c["cell"].item()
+        print(f"  lift chi2/dof {float(c):.1f}: {shape} {v * 100:.1f} cm/s {d * 100:.2f} cm")
     shallow = chi2["depth"] <= 0.151
     c_sh, d_sh = chi2.where(shallow, drop=True), dof.where(shallow, drop=True)
     top = int(np.argmax(c_sh.values))
