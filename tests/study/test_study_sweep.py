@@ -231,3 +231,29 @@ def test_runs_finished_by_another_sweep_count_as_skipped(tmp_path) -> None:
     _collect(list(futures), futures, summary, False, lambda text: None)
     assert (summary.runs_done_now, summary.runs_skipped) == (2, 1)
     assert list(summary.failed) == [tasks[2].name]
+
+
+def _worker_monitoring(dask_worker) -> tuple[bool, float]:
+    """(stack profiler on, event-loop tick in s) of a worker, run there by ``client.run``."""
+    return "profile" in dask_worker.periodic_callbacks, dask_worker._tick_interval
+
+
+def test_own_local_cluster_runs_without_fine_grained_monitoring() -> None:
+    """The sweep's LocalCluster starts with LOCAL_CLUSTER_QUIET: no worker profiler, 1 s ticks
+    in the scheduler and the workers, and leaves the caller's Dask config as it was."""
+    import dask
+
+    from graindrag.study.sweep import _open_client
+
+    default_tick = dask.config.get("distributed.admin.tick.interval")
+    client, cluster = _open_client(1, None)
+    try:
+        assert list(client.run(_worker_monitoring).values()) == [(False, 1.0)]
+        assert cluster.scheduler._tick_interval == 1.0
+        for nanny in cluster.workers.values():
+            assert nanny.memory_manager.memory_monitor_interval == 1.0
+    finally:
+        client.close()
+        cluster.close()
+    assert dask.config.get("distributed.admin.tick.interval") == default_tick
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # Dask's default

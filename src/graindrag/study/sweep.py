@@ -315,19 +315,36 @@ def _dashboard_text(client: Any) -> str | None:
     return link
 
 
+#: Dask settings of the sweep's own LocalCluster (not of a ``--scheduler`` cluster). A run is
+#: minutes of one Numba call per chunk of steps, so Dask's fine-grained monitoring buys
+#: nothing, yet at its defaults (a 20 ms event-loop tick in every server, a 10 ms stack
+#: profiler in every worker, 100 ms nanny memory polls, 500 ms system monitor) it costs about
+#: 15% of one core on an idle 2-worker cluster; with these, under 2%
+#: (``benchmarks/dask_overhead.py``). Memory limits still hold, checked every second.
+LOCAL_CLUSTER_QUIET: dict[str, Any] = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.worker.profile.enabled": False,
+}
+
+
 def _open_client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     """(client, cluster): a LocalCluster of single-threaded processes, or a remote scheduler."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         return Client(scheduler), None
+    import dask
+
     from ..simulation import available_threads
 
     n = workers or max(1, min(available_threads(), os.cpu_count() or 1))
     # without bokeh there is no dashboard, but the scheduler's HTTP server still binds a port:
     # a free one then, so a second study on the same machine does not warn about 8787
     dashboard = ":8787" if importlib.util.find_spec("bokeh") is not None else ":0"
-    with _workers_ignore_sigint():
+    # read when the scheduler, nannies and workers start (the nannies hand it to their workers)
+    with _workers_ignore_sigint(), dask.config.set(LOCAL_CLUSTER_QUIET):
         cluster = LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard
         )
