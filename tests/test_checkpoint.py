@@ -136,9 +136,25 @@ def test_sigterm_writes_checkpoint_and_resumes(reference, env, tmp_path) -> None
     stderr = proc.stderr
     assert proc.returncode == 128 + signal.SIGTERM, stderr
     assert ckpt.exists() and "--resume" in stderr
+    # the checkpoint carries the time spent so far; add a day to it, so the result shows it
+    payload = load_checkpoint(ckpt)
+    spent = payload.pop("spent")
+    assert 0 < spent["wall_drag"] <= spent["wall"] and 0 < spent["cpu_drag"] <= spent["cpu"]
+    payload.pop("graindrag_version")
+    save_checkpoint(ckpt, {**payload, "spent": {k: v + 86400.0 for k, v in spent.items()}})
+    t0 = time.perf_counter()
     done = subprocess.run(_cmd(out, "--resume"), env=env, capture_output=True, timeout=600)
+    took = time.perf_counter() - t0
     assert done.returncode == 0, done.stderr
     _same_arrays(reference, out)
+    attrs = read_result(out).attrs
+    assert 86400 + spent["wall"] <= attrs["wall_s"] <= 86400 + spent["wall"] + took
+    assert 86400 + spent["wall_drag"] <= attrs["drag_wall_s"] <= 86400 + spent["wall"] + took
+    assert attrs["cpu_s"] >= 86400 + spent["cpu"] and attrs["drag_cpu_s"] >= 86400
+    # particle-steps per second of the whole drag, not of its last part
+    steps_per_s = attrs["grains"] * attrs["steps"] / attrs["drag_wall_s"]
+    assert attrs["particle_steps_per_s"] == pytest.approx(steps_per_s, rel=1e-9)
+    assert attrs["particle_steps_per_s"] < attrs["grains"] * attrs["steps"] / 86400
 
 
 def test_damaged_checkpoint_is_refused(tmp_path) -> None:

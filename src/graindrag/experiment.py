@@ -369,8 +369,7 @@ class DragExperiment:
         given (see :func:`graindrag.bed.settled_bed`).
         """
         cfg = self.cfg
-        wall0 = time.perf_counter()
-        cpu0 = time.process_time()
+        clock = _RunClock()
         out = Path(out) if out is not None else None
         ckpt = checkpoint_path(out) if out is not None else None
         if resume and out is not None and is_complete(out):
@@ -389,6 +388,7 @@ class DragExperiment:
                     "flags as the interrupted run, or delete the checkpoint"
                 )
             plan = payload["plan"]
+            clock.carry(payload.get("spent"))  # absent from checkpoints of older versions
             recorders = self._restored_recorders(plan, payload["recorders"])
             sim = self._restore(payload["sim"])
         else:
@@ -410,27 +410,26 @@ class DragExperiment:
             sim.attach(lambda s: progress(s.step - origin, steps, "dragging"), report, origin)
         guard = _Checkpointer(
             ckpt, plan, recorders, config_text, checkpoint_every, checkpoint_wall,
-            outline=self.outline.prims,
+            outline=self.outline.prims, clock=clock,
         )  # fmt: skip
         sim.attach(guard, every, origin)
         if cfg.drag.motion != "velocity":
             sim.attach(_TravelLimit(cfg), every, origin)
-        wall_drag, cpu_drag = time.perf_counter(), time.process_time()
+        clock.start_drag()
         with guard.signals(), contextlib.suppress(_TravelDone):
             sim.run(origin + steps - sim.step)
-        wall_drag = time.perf_counter() - wall_drag
-        cpu_drag = time.process_time() - cpu_drag
+        clock.stop_drag()
         sim.detach_all()
         ds = self._dataset(recorders)
-        wall = time.perf_counter() - wall0
-        cpu = (time.process_time() - cpu0, cpu_drag)
-        summary = self._summary(ds, sim, plan, wall, wall_drag, cpu)
+        spent = clock.totals()
+        summary = self._summary(
+            ds, sim, plan, spent["wall"], spent["wall_drag"], (spent["cpu"], spent["cpu_drag"])
+        )
         ds.attrs.update(self._attrs(summary))
         path = None
         if out is not None:
+            ds.attrs["output"] = summary["output"] = str(out)  # the file says where it was written
             path = write_result(ds, out)
-            summary["output"] = str(path)
-            ds.attrs["output"] = str(path)
             if ckpt is not None and ckpt.exists():
                 ckpt.unlink()
         return RunResult(dataset=ds, summary=summary, path=path)
@@ -590,11 +589,57 @@ class RunInterrupted(RuntimeError):
         self.signum = signum
 
 
+_CLOCKS = ("wall", "cpu", "wall_drag", "cpu_drag")
+
+
+class _RunClock:
+    """Wall and CPU seconds of a run, in all and in the drag loop, summed over the processes
+    that ran it: a run resumed from a checkpoint continues the totals the checkpoint saved,
+    so its ``cpu_s``, ``wall_s`` and particle-steps per second count the whole run."""
+
+    def __init__(self) -> None:
+        self.before = dict.fromkeys(_CLOCKS, 0.0)
+        self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
+        self.drag0: tuple[float, float] | None = None
+        self.drag_done: tuple[float, float] | None = None
+
+    def carry(self, saved: dict[str, Any] | None) -> None:
+        """Add the totals of the processes before this one (a checkpoint's ``spent``)."""
+        for key in _CLOCKS:
+            self.before[key] = float((saved or {}).get(key, 0.0))
+
+    def start_drag(self) -> None:
+        self.drag0 = (time.perf_counter(), time.process_time())
+
+    def stop_drag(self) -> None:
+        self.drag_done = self._drag_now()
+
+    def _drag_now(self) -> tuple[float, float]:
+        if self.drag0 is None:
+            return (0.0, 0.0)
+        return (time.perf_counter() - self.drag0[0], time.process_time() - self.drag0[1])
+
+    def totals(self) -> dict[str, float]:
+        """Seconds so far: ``wall``, ``cpu``, ``wall_drag``, ``cpu_drag``."""
+        drag = self.drag_done if self.drag_done is not None else self._drag_now()
+        now = (time.perf_counter() - self.wall0, time.process_time() - self.cpu0, *drag)
+        return {key: self.before[key] + t for key, t in zip(_CLOCKS, now, strict=True)}
+
+
 class _Checkpointer:
     """Observer writing checkpoints on a step or wall-time cadence and on SIGTERM/SIGINT."""
 
     def __init__(
-        self, path, plan, recorders, config_text, every_steps, every_wall, *, outline=None
+        self,
+        path,
+        plan,
+        recorders,
+        config_text,
+        every_steps,
+        every_wall,
+        *,
+        outline=None,
+        clock: _RunClock | None = None,
     ) -> None:
         self.path = path
         self.plan = plan
@@ -606,6 +651,7 @@ class _Checkpointer:
         self.last_wall = time.monotonic()
         self.signum: int | None = None
         self.outline: np.ndarray | None = outline  # the intruder's prims, checked on resume
+        self.clock = clock
 
     def write(self, sim: Simulation) -> None:
         save_checkpoint(
@@ -620,6 +666,7 @@ class _Checkpointer:
                     if callable(getattr(rec, "state_dict", None))
                 },
                 "sim": sim.get_state(),
+                "spent": self.clock.totals() if self.clock is not None else None,
             },
         )
         self.last_step = sim.step

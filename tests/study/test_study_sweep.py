@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import study_faults
 from study_helpers import TINY_FLAGS, tiny_spec
@@ -257,3 +258,69 @@ def test_own_local_cluster_runs_without_fine_grained_monitoring() -> None:
         cluster.close()
     assert dask.config.get("distributed.admin.tick.interval") == default_tick
     assert dask.config.get("distributed.worker.profile.enabled") is True  # Dask's default
+
+
+class _Killed(Exception):
+    """Stands for a kill in the middle of a run."""
+
+
+class _StopAfterCheckpoint:
+    """Observer that stops the run (as a kill would) once its first checkpoint is on disk."""
+
+    def __init__(self, ckpt: Path) -> None:
+        self.ckpt = ckpt
+        self.calls = 0
+
+    def __call__(self, sim) -> None:
+        self.calls += 1
+        if self.calls > 2 and self.ckpt.exists():
+            raise _Killed("stopped after the first checkpoint")
+
+    def dataset(self):
+        import xarray as xr
+
+        return xr.Dataset()
+
+
+def test_run_task_continues_a_killed_run_and_starts_afresh_over_a_stale_checkpoint(
+    tmp_path,
+) -> None:
+    """A sweep's run continues from the checkpoint a killed attempt left (bit for bit, its
+    CPU and wall time carried over); a checkpoint it cannot use is deleted, not a failure."""
+    from graindrag.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
+    from graindrag.experiment import DragExperiment
+    from graindrag.io import read_result
+    from graindrag.study.sweep import run_task
+
+    cache = str(tmp_path / "beds")
+    cfg = plan(tiny_spec(), tmp_path)[0].config
+    ref = run_task(cfg.model_dump(), str(tmp_path / "ref.nc"), cache)
+    assert ref["status"] == "done" and not ref["reused"]
+    drag_ref = read_result(tmp_path / "ref.nc")["drag"].values
+
+    killed = tmp_path / "killed.nc"
+    ckpt = checkpoint_path(killed)
+    stop = _StopAfterCheckpoint(ckpt)
+    with pytest.raises(_Killed):
+        DragExperiment(cfg, cache=cache, observers=[stop]).run(killed, checkpoint_every=1)
+    assert ckpt.exists() and not killed.exists()
+    payload = load_checkpoint(ckpt)
+    spent = payload["spent"]
+    assert 0 < spent["cpu_drag"] <= spent["cpu"] and 0 < spent["wall_drag"] <= spent["wall"]
+    # mark the time the killed attempt spent, so that the result shows it was carried over
+    payload["spent"] = {k: v + 1e5 for k, v in spent.items()}
+    payload.pop("graindrag_version")
+    save_checkpoint(ckpt, payload)
+    t0 = time.perf_counter()
+    done = run_task(cfg.model_dump(), str(killed), cache)
+    took = time.perf_counter() - t0
+    assert done["status"] == "done" and not ckpt.exists()
+    assert np.array_equal(read_result(killed)["drag"].values, drag_ref)
+    assert 1e5 + spent["wall"] <= done["wall_s"] <= 1e5 + spent["wall"] + took
+    assert done["cpu_s"] >= 1e5 + spent["cpu"]
+
+    stale = tmp_path / "stale.nc"
+    save_checkpoint(checkpoint_path(stale), {"config": "{}", "plan": {}})
+    again = run_task(cfg.model_dump(), str(stale), cache)
+    assert again["status"] == "done" and not checkpoint_path(stale).exists()
+    assert np.array_equal(read_result(stale)["drag"].values, drag_ref)

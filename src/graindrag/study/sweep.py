@@ -4,6 +4,7 @@ Layout of a study directory ``OUT``::
 
     OUT/study.json        the spec of the last sweep (``graindrag sweep --out OUT`` resumes it)
     OUT/runs/*.nc         one result file per run, named by :func:`~.spec.run_name`
+    OUT/runs/*.nc.ckpt    the checkpoint of a run in flight (gone once its file is written)
     OUT/beds/             the settled-bed cache shared by all workers (``bed-<key>.npz``)
 
 Scheduling: by default a ``LocalCluster`` with one single-threaded worker process per core
@@ -20,12 +21,16 @@ end.
 Restarting: a run whose file is complete (:func:`graindrag.io.is_complete`) and whose stored
 config equals the one the study asks for is skipped; a missing, truncated, corrupt or stale
 file is redone (and overwritten atomically, so the old file stays readable until the new one
-is on disk). Each task writes its own file as soon as it finishes, so Ctrl-C or a lost machine
-loses only the runs in flight. A worker that dies mid-run has its task rescheduled by Dask on
-another worker (up to ``distributed.scheduler.allowed-failures`` times, default 3); a task
-that raises an unexpected exception is retried ``retries`` times. A run that fails for a
-reason retrying cannot cure (the depth does not fit the bed, a blow-up, a bad parameter) is
-reported and not retried.
+is on disk). Each task writes its own file as soon as it finishes, and checkpoints the run in
+flight every :data:`RUN_CHECKPOINT_WALL` seconds beside it, so Ctrl-C or a lost machine loses
+at most that much of each run in flight: the next sweep continues it from its checkpoint, bit
+for bit, with its CPU and wall time carried over (a checkpoint another version or config
+wrote is deleted and the run starts afresh). A worker that dies mid-run has its task
+rescheduled by Dask on another worker (up to ``distributed.scheduler.allowed-failures``
+times, default 3), which continues it from its checkpoint; a task that raises an
+unexpected exception is retried ``retries`` times. A run that fails for a reason retrying
+cannot cure (the depth does not fit the bed, a blow-up, a bad parameter) is reported and
+not retried.
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import RunConfig, flatten_for_attrs
-from ..io import ENGINE, is_complete, write_result
+from ..io import ENGINE, is_complete
 from .spec import RunPoint, StudySpec, estimated_cost, run_name
 
 __all__ = [
@@ -263,6 +268,11 @@ def settle_task(cfg_data: dict[str, Any], cache: str) -> str:
     return bed.key
 
 
+#: Wall seconds between the checkpoints of a sweep's run in flight: the most of a run that a
+#: killed sweep loses (a paper-scale checkpoint takes well under a second to write).
+RUN_CHECKPOINT_WALL = 300.0
+
+
 def run_task(
     cfg_data: dict[str, Any], path: str, cache: str, bed_key: str | None = None
 ) -> dict[str, Any]:
@@ -275,6 +285,7 @@ def run_task(
     ``bed_key`` only orders the task after its settling task.
     """
     from ..bed import BedError
+    from ..checkpoint import CheckpointError, checkpoint_path
     from ..experiment import DragExperiment
     from ..simulation import SimulationBlowup
 
@@ -284,14 +295,17 @@ def run_task(
     record: dict[str, Any] = {"path": str(out), "worker_pid": os.getpid()}
     if run_done(out, cfg):
         return {**record, "status": "done", "reused": True}
+    experiment = DragExperiment(cfg, cache=cache)
     try:
-        result = DragExperiment(cfg, cache=cache).run()
+        try:
+            result = experiment.run(out, resume=True, checkpoint_wall=RUN_CHECKPOINT_WALL)
+        except CheckpointError:  # another version's or config's checkpoint: start afresh
+            checkpoint_path(out).unlink(missing_ok=True)
+            result = experiment.run(out, resume=True, checkpoint_wall=RUN_CHECKPOINT_WALL)
     except (BedError, SimulationBlowup, ValueError) as exc:
         return {**record, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-    # the run's CPU seconds (a busy machine stretches wall_s, not cpu_s) are in its summary:
-    # the report projects the cost of larger studies from them
-    result.dataset.attrs["output"] = str(out)
-    write_result(result.dataset, out)
+    # the run's CPU seconds (a busy machine stretches wall_s, not cpu_s) are in its summary,
+    # summed over a resumed run's processes: the report projects larger studies from them
     s = result.summary
     keep = (
         "drag_mean",
