@@ -269,7 +269,8 @@ def settle_task(cfg_data: dict[str, Any], cache: str) -> str:
 
 
 #: Wall seconds between the checkpoints of a sweep's run in flight: the most of a run that a
-#: killed sweep loses (a paper-scale checkpoint takes well under a second to write).
+#: killed sweep loses. A paper-scale speed-design checkpoint (31,276 grains) is 7.9 MB and
+#: takes 0.03-0.05 s to write at the start of a run, under 0.1% of the interval.
 RUN_CHECKPOINT_WALL = 300.0
 
 
