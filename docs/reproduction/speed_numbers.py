@@ -7,7 +7,7 @@ The speed design's companion of ``depth_numbers.py`` (same conventions: weighted
 changes at 2 error bars, "SE" = |value| / ``X_err``): the curves along speed of every series,
 the drag laws over the speed ranges the text names, the drag against depth and its curvature,
 the shape ratios, the lift features, the leading-side share of the contacts, the trail onsets,
-the cost per seed and the seed check.
+the cost per seed, the seed check, and the last seed against the mean of the others.
 """
 
 from __future__ import annotations
@@ -57,6 +57,42 @@ def per_cell(fit: xr.Dataset, name: str, digits: int = 2) -> str:
         ]
         out.append(f"{shape} " + " / ".join(cells))
     return "; ".join(out)
+
+
+def where(da: xr.DataArray, value: float) -> str:
+    """The (shape, speed, depth) cell at which ``da`` takes ``value``."""
+    cell = da.where(da == value, drop=True)
+    return (
+        f"{cell['shape'].values[0]} {float(cell['speed'][0]) * 100:g} cm/s "
+        f"{float(cell['depth'][0]) * 100:g} cm"
+    )
+
+
+def last_seed_gap(last: xr.Dataset, rest: xr.Dataset, var: str) -> str:
+    """How one seed's runs differ from the mean of the others, over the cells it has: the
+    largest gap (N; relative, with the rms relative gap, where ``var`` keeps one sign, as the
+    drag does, not the lift), and the gap in combined errors
+    (``hypot`` of the two ``X_err``: the seed's own time error, the others' error bar), with
+    the count beyond 2 against the 4.55% a normal scatter puts there."""
+    gap = last[var] - rest[var]
+    ok = gap.notnull()
+    if not bool(ok.any()):
+        return "no cell in common"
+    size = np.abs(gap).where(ok)
+    rel = (gap / np.abs(rest[var])).where(ok)
+    z = np.abs(gap / np.hypot(last[f"{var}_err"], rest[f"{var}_err"])).where(ok)
+    cells = int(ok.sum())
+    text = f"{cells} cells; at most {float(size.max()):.3f} N ({where(size, float(size.max()))})"
+    if not bool((rest[var].where(ok) <= 0).any()):
+        worst = float(np.abs(rel).max())
+        text += (
+            f", relative at most {worst:.1%} ({where(np.abs(rel), worst)}), "
+            f"rms {float(np.sqrt((rel**2).mean())):.1%}"
+        )
+    return text + (
+        f"; at most {float(z.max()):.1f} combined errors ({where(z, float(z.max()))}), "
+        f"{int((z > 2).sum())} cells beyond 2 ({0.0455 * cells:.1f} expected)"
+    )
 
 
 def main(record: Path) -> None:
@@ -216,6 +252,12 @@ def main(record: Path) -> None:
         )
 
     if len(seeds) > 1:
+        print(f"\n[seed {seeds[-1]} against the mean of seeds {seeds[:-1]}] cell by cell")
+        last = an.average(ds.sel(seed=[seeds[-1]]))
+        rest = an.average(ds.sel(seed=seeds[:-1]))
+        for var in ("drag", "lift"):
+            print(f"  {var}: {last_seed_gap(last, rest, var)}")
+
         print("\n[seed check] graindrag report's seed_consistency table")
         print(an.seed_consistency_table(ds).to_string(index=False))
         # the depth design's speeds (61.8, 164.8, 247.2 cm/s), for its seed check by depth

@@ -13,6 +13,7 @@ import h5py
 import numpy as np
 import pandas as pd
 import pytest
+import xarray as xr
 from typer.testing import CliRunner
 
 from graindrag.cli import app
@@ -367,3 +368,33 @@ def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -
     text = capsys.readouterr().out
     runs = len(pd.read_csv(record / "runs.csv"))
     assert f"{runs} runs, seeds" in text and "circle > inverted > half at" in text
+    if design == "speed":
+        assert "against the mean of seeds" in text
+
+
+def test_the_last_seed_gap_counts_cells_beyond_two_combined_errors() -> None:
+    """speed_numbers.last_seed_gap on made-up cells: gaps of 0.5, 1, 3 combined errors
+    (errors 0.03 and 0.04 N combine to 0.05 N) give one cell beyond 2, the largest gap
+    0.15 N at its cell, and relative gaps only for a series that keeps one sign."""
+    import runpy
+
+    gap = runpy.run_path(str(COMMITTED / "speed_numbers.py"))["last_seed_gap"]
+    coords = {"shape": ["circle"], "speed": [0.103, 0.206, 0.309], "depth": [0.0375]}
+
+    def cells(values, err):
+        data = np.array(values, float).reshape(1, 3, 1)
+        return xr.Dataset(
+            {
+                "drag": (("shape", "speed", "depth"), data),
+                "drag_err": (("shape", "speed", "depth"), np.full((1, 3, 1), err)),
+            },
+            coords=coords,
+        )
+
+    rest = cells([1.0, 1.0, 1.0], 0.04)
+    text = gap(cells([1.025, 0.95, 1.15], 0.03), rest, "drag")
+    assert "3 cells; at most 0.150 N (circle 30.9 cm/s 3.75 cm)" in text
+    assert "relative at most 15.0%" in text and "at most 3.0 combined errors" in text
+    assert "1 cells beyond 2 (0.1 expected)" in text
+    rest["drag"][0, 0, 0] = -0.5  # a series that changes sign: no relative gaps
+    assert "relative" not in gap(cells([1.025, 0.95, 1.15], 0.03), rest, "drag")
