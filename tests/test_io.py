@@ -80,6 +80,23 @@ def test_missing_file(tmp_path: Path) -> None:
     assert not is_complete(tmp_path / "nope.nc")
 
 
+def test_result_attrs_are_those_of_the_dataset(
+    engine: str, synthetic_result: xr.Dataset, tmp_path: Path
+) -> None:
+    """The attrs-only read (a sweep's check of every file) gives what read_result gives:
+    same keys, values and types (numbers as numpy scalars, text as str)."""
+    path = write_result(synthetic_result, tmp_path / "run.nc")
+    fast, full = gio.result_attrs(path), dict(read_result(path).attrs)
+    assert fast.keys() == full.keys()
+    for key, value in full.items():
+        assert type(fast[key]) is type(value) and np.array_equal(fast[key], value), key
+    partial = tmp_path / "unfinished.nc"
+    xr.Dataset(attrs={"complete": 0}).to_netcdf(partial, engine=engine)
+    with pytest.raises(ResultFileError, match="not marked complete"):
+        gio.result_attrs(partial)
+    assert gio.result_attrs(partial, complete=False)["complete"] == 0
+
+
 @pytest.mark.parametrize("fraction", [0.5, 0.9])
 def test_truncated_file_detected(
     engine: str, synthetic_result: xr.Dataset, tmp_path: Path, fraction: float

@@ -10,9 +10,10 @@ import pytest
 from typer.testing import CliRunner
 
 import graindrag
+from graindrag.checkpoint import save_checkpoint
 from graindrag.cli import app
-from graindrag.study.spec import StudySpec, run_name
-from graindrag.study.sweep import write_spec
+from graindrag.study.spec import StudySpec
+from graindrag.study.sweep import plan, write_spec
 
 TINY = {"grains": 400, "width": 0.08, "travel": 0.02, "depth": 0.015, "speed": 1.0,
         "threads": 1, "seed": 4}  # fmt: skip
@@ -59,17 +60,34 @@ def test_show_refuses_what_it_cannot_read(tmp_path: Path) -> None:
 
 
 def test_show_a_study_directory(result: graindrag.RunResult, tmp_path: Path) -> None:
+    """States, notes and the share of the work done: a complete run counts whole, a
+    checkpoint by the share of its drag steps, an unusable checkpoint or a missing run not
+    at all (all runs here have the same estimated cost, so the shares average)."""
     params = {k: TINY[k] for k in ("grains", "width", "travel")}
-    spec = StudySpec(name="tiny", speeds=[1.0], depths=[0.015], seeds=[4, 5, 6], params=params)
+    seeds = [4, 5, 6, 7, 8]
+    spec = StudySpec(name="tiny", speeds=[1.0], depths=[0.015], seeds=seeds, params=params)
     write_spec(spec, tmp_path)
     runs = tmp_path / "runs"
     runs.mkdir()
-    names = [run_name(p) for p in spec.points()]
+    tasks = plan(spec, tmp_path)
+    names = [t.name for t in tasks]
     shutil.copy(result.path, runs / names[0])  # seed 4: the same config, complete
-    (runs / (names[1] + ".ckpt")).write_bytes(b"interrupted")  # seed 5: a checkpoint
+    (runs / (names[1] + ".ckpt")).write_bytes(b"interrupted")  # seed 5: unreadable
+    # seed 6: a checkpoint of its config 30% into the drag; seed 7: one of another config
+    partway = {"plan": {"start_step": 1000, "steps": 400}, "sim": {"step": 1120}}
+    save_checkpoint(runs / (names[2] + ".ckpt"), {"config": tasks[2].config.model_dump_json(),
+                                                  **partway})  # fmt: skip
+    save_checkpoint(runs / (names[3] + ".ckpt"), {"config": "{}", **partway})
     shown = _json([str(tmp_path)])
-    states = {r["seed"]: r["state"] for r in shown["runs"]}
-    assert states == {4: "done", 5: "partial", 6: "missing"}
-    assert (shown["done"], shown["partial"], shown["missing"]) == (1, 1, 0 + 1)
+    states = {r["seed"]: (r["state"], r["progress"]) for r in shown["runs"]}
+    assert states == {4: ("done", 1.0), 5: ("partial", 0.0), 6: ("partial", pytest.approx(0.3)),
+                      7: ("partial", 0.0), 8: ("missing", 0.0)}  # fmt: skip
+    notes = {r["seed"]: r["note"] for r in shown["runs"]}
+    assert "not a graindrag checkpoint" in notes[5] and "starts the run afresh" in notes[5]
+    assert notes[6].startswith("checkpoint at 30% of the drag, written 0 min ago")
+    assert "another configuration" in notes[7] and notes[8] is None
+    assert (shown["done"], shown["partial"], shown["missing"]) == (1, 3, 1)
+    assert shown["work_done"] == pytest.approx((1.0 + 0.3) / 5)
     res = CliRunner().invoke(app, ["show", str(tmp_path)])
-    assert res.exit_code == 0 and names[2] in res.output and "1 done" in res.output
+    assert res.exit_code == 0 and names[4] in res.output
+    assert "1 done, 3 partial, 1 missing; 26.0% of the work done" in res.output

@@ -345,7 +345,7 @@ def _show_result(path: Path, as_json: bool) -> None:
 def _show_study(folder: Path, as_json: bool) -> None:
     """The runs of a study directory and their state (done, partial, missing)."""
     from .study.spec import SpecError
-    from .study.sweep import read_spec, run_states
+    from .study.sweep import read_spec, run_states, work_done
 
     try:
         spec = read_spec(folder)
@@ -357,21 +357,31 @@ def _show_study(folder: Path, as_json: bool) -> None:
         states = run_states(spec, folder)
     except (InputError, SpecError, ValueError) as exc:
         _fail(exc)
-    counts = {s: sum(1 for _, st, _ in states if st == s) for s in ("done", "partial", "missing")}
+    counts = {s: sum(1 for r in states if r.state == s) for s in ("done", "partial", "missing")}
+    work = work_done(states)
     if as_json:
         runs = [
-            {"name": t.name, "state": st, "note": note, **t.point.model_dump()}
-            for t, st, note in states
+            {
+                "name": r.task.name,
+                "state": r.state,
+                "note": r.note,
+                "progress": r.progress,
+                **r.task.point.model_dump(),
+            }
+            for r in states
         ]
-        print(json.dumps({"study": spec.name, "out": str(folder), **counts, "runs": runs}))
+        head = {"study": spec.name, "out": str(folder), **counts, "work_done": work}
+        print(json.dumps({**head, "runs": runs}))
         return
     table = Table(title=f"study {spec.name!r} in {folder}")
     for column in ("run", "state", "note"):
         table.add_column(column)
-    for task, state, note in states:
-        table.add_row(task.name, state, note or "")
+    for r in states:
+        table.add_row(r.task.name, r.state, r.note or "")
     Console().print(table)
-    Console().print(", ".join(f"{n} {s}" for s, n in counts.items()), highlight=False)
+    line = ", ".join(f"{n} {s}" for s, n in counts.items())
+    line += f"; {work:.1%} of the work done (estimated particle-steps; checkpoints by their share)"
+    Console().print(line, highlight=False)
 
 
 @app.command()

@@ -710,6 +710,21 @@ class _Checkpointer:
                 signal.signal(s, h)
 
 
+def checkpoint_progress(result: str | os.PathLike[str], cfg: RunConfig | None = None) -> float:
+    """The share (0-1) of the planned drag steps that the checkpoint beside ``result`` has
+    done, for progress reports. :class:`CheckpointError` where it cannot be read, or, with
+    ``cfg``, where it belongs to another configuration (a sweep then starts the run afresh)."""
+    payload = load_checkpoint(checkpoint_path(result))
+    if cfg is not None and payload.get("config") != cfg.model_dump_json():
+        raise CheckpointError("checkpoint of another configuration")
+    try:
+        plan, step = payload["plan"], int(payload["sim"]["step"])
+        done, planned = step - int(plan["start_step"]), int(plan["steps"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint without a drag plan ({exc!r})") from None
+    return min(max(done / planned, 0.0), 1.0) if planned > 0 else 0.0
+
+
 def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
     """The run summary stored in a result file's attributes."""
     keys = [f"{n}_{k}" for n in SUMMARY_SERIES for k in ("mean", "sem")] + [

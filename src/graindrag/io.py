@@ -31,6 +31,7 @@ __all__ = [
     "is_complete",
     "list_results",
     "read_result",
+    "result_attrs",
     "write_result",
 ]
 
@@ -128,13 +129,17 @@ def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     return final
 
 
-@contextlib.contextmanager
-def _opened(path: Path) -> Iterator[xr.Dataset]:
-    """Open a result file lazily, turning every failure to open into a ResultFileError."""
+def _check_path(path: Path) -> None:
     if path.name.endswith(PARTIAL_SUFFIX):
         raise ResultFileError(f"{path} is an unfinished temporary file, not a result")
     if not path.is_file():
         raise ResultFileError(f"result file {path} does not exist")
+
+
+@contextlib.contextmanager
+def _opened(path: Path) -> Iterator[xr.Dataset]:
+    """Open a result file lazily, turning every failure to open into a ResultFileError."""
+    _check_path(path)
     try:
         ds = xr.open_dataset(path, engine=ENGINE, decode_times=False, decode_timedelta=False)
     except Exception as exc:  # h5py/h5netcdf raise OSError, KeyError, ValueError, ...
@@ -171,12 +176,40 @@ def read_result(path: str | os.PathLike[str]) -> xr.Dataset:
             raise ResultFileError(f"{p} is truncated or corrupt: {exc}") from exc
 
 
+def result_attrs(path: str | os.PathLike[str], *, complete: bool = True) -> dict[str, object]:
+    """The global attributes of a result file, as :func:`read_result` gives them, read
+    without its variables: a sweep checks every file of its study when it starts, and
+    opening one as a dataset costs ~10x more (~0.1-0.2 s at paper scale).
+    :class:`ResultFileError` where it cannot be opened, or (``complete``) where it is not a
+    complete file of the supported format."""
+    p = Path(path)
+    if ENGINE != "h5netcdf":
+        with _opened(p) as ds:
+            attrs = dict(ds.attrs)
+    else:
+        import h5netcdf
+
+        _check_path(p)
+        try:
+            with h5netcdf.File(p, "r") as fh:
+                raw = dict(fh.attrs)
+        except Exception as exc:  # h5py raises OSError on truncation, ...
+            raise ResultFileError(
+                f"{p} cannot be opened as a result file (truncated or corrupt?): {exc}"
+            ) from exc
+        # bytes decoded as xarray's h5netcdf backend does, so the two read the same attrs
+        attrs = {
+            k: v.decode("utf-8", "replace") if isinstance(v, bytes) else v for k, v in raw.items()
+        }
+    if complete:
+        _check_attrs(p, attrs)
+    return attrs
+
+
 def is_complete(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` is a complete result file of the supported format; never raises."""
     try:
-        p = Path(path)
-        with _opened(p) as ds:
-            _check_attrs(p, dict(ds.attrs))
+        result_attrs(path)
     except Exception:
         return False
     return True

@@ -208,7 +208,8 @@ def test_a_file_predating_an_option_at_its_default_still_matches(tmp_path: Path)
     import xarray as xr
 
     from graindrag.config import RunConfig, flatten_for_attrs
-    from graindrag.study.sweep import ENGINE, config_mismatch
+    from graindrag.io import ENGINE
+    from graindrag.study.sweep import config_mismatch
 
     cfg = RunConfig()
     attrs = {f"config.{k}": v for k, v in flatten_for_attrs(cfg).items()}

@@ -288,7 +288,7 @@ def test_run_task_continues_a_killed_run_and_starts_afresh_over_a_stale_checkpoi
     """A sweep's run continues from the checkpoint a killed attempt left (bit for bit, its
     CPU and wall time carried over); a checkpoint it cannot use is deleted, not a failure."""
     from graindrag.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
-    from graindrag.experiment import DragExperiment
+    from graindrag.experiment import DragExperiment, checkpoint_progress
     from graindrag.io import read_result
     from graindrag.study.sweep import run_task
 
@@ -307,6 +307,10 @@ def test_run_task_continues_a_killed_run_and_starts_afresh_over_a_stale_checkpoi
     payload = load_checkpoint(ckpt)
     spent = payload["spent"]
     assert 0 < spent["cpu_drag"] <= spent["cpu"] and 0 < spent["wall_drag"] <= spent["wall"]
+    # how far the killed attempt got, as `graindrag show` reports it: the first checkpoint
+    # comes after the first sample of the drag, well before its end
+    share = (payload["sim"]["step"] - payload["plan"]["start_step"]) / payload["plan"]["steps"]
+    assert checkpoint_progress(killed, cfg) == share and 0 < share < 0.5
     # mark the time the killed attempt spent, so that the result shows it was carried over
     payload["spent"] = {k: v + 1e5 for k, v in spent.items()}
     payload.pop("graindrag_version")

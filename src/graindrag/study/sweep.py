@@ -45,13 +45,13 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..config import RunConfig, flatten_for_attrs
-from ..io import ENGINE, is_complete
+from ..io import is_complete, result_attrs
 from .spec import RunPoint, StudySpec, estimated_cost, run_name
 
 __all__ = [
@@ -61,10 +61,12 @@ __all__ = [
     "config_mismatch",
     "plan",
     "run_done",
+    "RunState",
     "run_states",
     "run_task",
     "settle_task",
     "sweep",
+    "work_done",
 ]
 
 RUNS_DIR = "runs"
@@ -139,13 +141,16 @@ def config_mismatch(path: Path, cfg: RunConfig) -> str | None:
 
     Never raises: a file that cannot be opened gives the reason as text.
     """
-    import xarray as xr
-
     try:
-        with xr.open_dataset(path, engine=ENGINE, decode_times=False) as ds:
-            stored = {k[7:]: _scalar(v) for k, v in ds.attrs.items() if k.startswith("config.")}
+        attrs = result_attrs(path, complete=False)
     except Exception as exc:
         return f"cannot be read ({type(exc).__name__}: {exc})"
+    return _attrs_mismatch(attrs, cfg)
+
+
+def _attrs_mismatch(attrs: dict[str, Any], cfg: RunConfig) -> str | None:
+    """:func:`config_mismatch` on attrs already read."""
+    stored = {k[7:]: _scalar(v) for k, v in attrs.items() if k.startswith("config.")}
     wanted = flatten_for_attrs(cfg)
     defaults = _default_attrs()
     for key in sorted((set(stored) | set(wanted)) - IGNORED_CONFIG_KEYS):
@@ -175,7 +180,11 @@ def stored_config_matches(path: Path, cfg: RunConfig) -> bool:
 
 def run_done(path: Path, cfg: RunConfig) -> bool:
     """A complete result file of exactly this run's config is already at ``path``."""
-    return is_complete(path) and stored_config_matches(path, cfg)
+    try:
+        attrs = result_attrs(path)  # one read for both checks
+    except Exception:
+        return False
+    return _attrs_mismatch(attrs, cfg) is None
 
 
 def redo_reason(path: Path, cfg: RunConfig) -> str | None:
@@ -197,23 +206,52 @@ def plan(spec: StudySpec, out: Path) -> list[RunTask]:
     ]
 
 
-def run_states(spec: StudySpec, out: Path) -> list[tuple[RunTask, str, str | None]]:
-    """Each planned run with its state and a note: ``done`` (a complete file of this config),
-    ``partial`` (a checkpoint or an incomplete file: the next sweep continues or redoes it)
-    or ``missing`` (no file, or one of another config, which the next sweep redoes)."""
-    from ..checkpoint import checkpoint_path
+class RunState(NamedTuple):
+    """A planned run's state: ``done``, ``partial`` or ``missing``, a note saying why, and
+    ``progress``, the share of its drag done (1 done; a checkpoint's share; else 0)."""
 
-    states: list[tuple[RunTask, str, str | None]] = []
+    task: RunTask
+    state: str
+    note: str | None
+    progress: float
+
+
+def run_states(spec: StudySpec, out: Path) -> list[RunState]:
+    """Each planned run with its state: ``done`` (a complete file of this config),
+    ``partial`` (a checkpoint, which the next sweep continues, with how far it got and when
+    it was written; or an incomplete file, or a checkpoint it cannot use: the next sweep
+    redoes those) or ``missing`` (no file, or one of another config, which the next sweep
+    redoes)."""
+    from ..checkpoint import CheckpointError, checkpoint_path
+    from ..experiment import checkpoint_progress
+
+    states: list[RunState] = []
     for task in plan(spec, out):
+        ckpt = checkpoint_path(task.path)
         if run_done(task.path, task.config):
-            states.append((task, "done", None))
-        elif checkpoint_path(task.path).exists():
-            states.append((task, "partial", "checkpoint present"))
+            states.append(RunState(task, "done", None, 1.0))
+        elif ckpt.exists():
+            age = (time.time() - ckpt.stat().st_mtime) / 60
+            try:
+                done = checkpoint_progress(task.path, task.config)
+            except CheckpointError as exc:
+                note = f"{exc}: the next sweep starts the run afresh"
+                states.append(RunState(task, "partial", note, 0.0))
+                continue
+            note = f"checkpoint at {done:.0%} of the drag, written {age:.0f} min ago"
+            states.append(RunState(task, "partial", note, done))
         elif task.path.exists() and not is_complete(task.path):
-            states.append((task, "partial", "incomplete or corrupt file"))
+            states.append(RunState(task, "partial", "incomplete or corrupt file", 0.0))
         else:
-            states.append((task, "missing", redo_reason(task.path, task.config)))
+            states.append(RunState(task, "missing", redo_reason(task.path, task.config), 0.0))
     return states
+
+
+def work_done(states: Sequence[RunState]) -> float:
+    """The share of a study's estimated work (particle-steps, :attr:`RunTask.cost`) done:
+    finished runs whole, checkpointed ones by their progress."""
+    total = sum(s.task.cost for s in states)
+    return sum(s.task.cost * s.progress for s in states) / total if total > 0 else 1.0
 
 
 def bed_group(cfg: RunConfig) -> str:
