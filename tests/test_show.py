@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import graindrag
 from graindrag.checkpoint import save_checkpoint
 from graindrag.cli import app
 from graindrag.study.spec import StudySpec
-from graindrag.study.sweep import plan, write_spec
+from graindrag.study.sweep import RunState, cpu_left, plan, write_spec
 
 TINY = {"grains": 400, "width": 0.08, "travel": 0.02, "depth": 0.015, "speed": 1.0,
         "threads": 1, "seed": 4}  # fmt: skip
@@ -88,6 +89,28 @@ def test_show_a_study_directory(result: graindrag.RunResult, tmp_path: Path) -> 
     assert "another configuration" in notes[7] and notes[8] is None
     assert (shown["done"], shown["partial"], shown["missing"]) == (1, 3, 1)
     assert shown["work_done"] == pytest.approx((1.0 + 0.3) / 5)
+    # the rest at the one finished run's CPU per particle-step: 0.7 + 3 runs' worth
+    cpu = float(graindrag.read_result(result.path).attrs["cpu_s"])
+    assert shown["cpu_s_left"] == pytest.approx(3.7 * cpu, rel=1e-9)
     res = CliRunner().invoke(app, ["show", str(tmp_path)])
     assert res.exit_code == 0 and names[4] in res.output
     assert "1 done, 3 partial, 1 missing; 26.0% of the work done" in res.output
+    assert "CPU core-hours left" in res.output
+
+
+def test_cpu_left_prices_each_run_at_its_speed(tmp_path: Path) -> None:
+    """A finished run at 1 m/s took 2 CPU s per unit of estimated work, one at 2 m/s 1 CPU s:
+    the missing run at each of those speeds is priced at its speed's rate, the two at 3 m/s
+    at the rate of all finished runs; before any run is done there is no estimate."""
+    params = {k: TINY[k] for k in ("grains", "width", "travel")}
+    spec = StudySpec(name="tiny", speeds=[1.0, 2.0, 3.0], depths=[0.015], seeds=[1, 2],
+                     params=params)  # fmt: skip
+    tasks = {(t.point.speed, t.point.seed): t for t in plan(spec, tmp_path)}
+    runs = {key: RunState(task, "missing", None, 0.0) for key, task in tasks.items()}
+    assert math.isnan(cpu_left(list(runs.values())))
+    cost = {k: t.cost for k, t in tasks.items()}
+    runs[1.0, 1] = runs[1.0, 1]._replace(state="done", progress=1.0, cpu_s=2.0 * cost[1.0, 1])
+    runs[2.0, 1] = runs[2.0, 1]._replace(state="done", progress=1.0, cpu_s=1.0 * cost[2.0, 1])
+    overall = (2.0 * cost[1.0, 1] + cost[2.0, 1]) / (cost[1.0, 1] + cost[2.0, 1])
+    expected = 2.0 * cost[1.0, 2] + 1.0 * cost[2.0, 2] + overall * (cost[3.0, 1] + cost[3.0, 2])
+    assert cpu_left(list(runs.values())) == pytest.approx(expected, rel=1e-12)

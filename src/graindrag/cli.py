@@ -345,7 +345,7 @@ def _show_result(path: Path, as_json: bool) -> None:
 def _show_study(folder: Path, as_json: bool) -> None:
     """The runs of a study directory and their state (done, partial, missing)."""
     from .study.spec import SpecError
-    from .study.sweep import read_spec, run_states, work_done
+    from .study.sweep import cpu_left, read_spec, run_states, work_done
 
     try:
         spec = read_spec(folder)
@@ -358,7 +358,7 @@ def _show_study(folder: Path, as_json: bool) -> None:
     except (InputError, SpecError, ValueError) as exc:
         _fail(exc)
     counts = {s: sum(1 for r in states if r.state == s) for s in ("done", "partial", "missing")}
-    work = work_done(states)
+    work, left = work_done(states), cpu_left(states)
     if as_json:
         runs = [
             {
@@ -371,6 +371,7 @@ def _show_study(folder: Path, as_json: bool) -> None:
             for r in states
         ]
         head = {"study": spec.name, "out": str(folder), **counts, "work_done": work}
+        head["cpu_s_left"] = left if math.isfinite(left) else None
         print(json.dumps({**head, "runs": runs}))
         return
     table = Table(title=f"study {spec.name!r} in {folder}")
@@ -381,6 +382,8 @@ def _show_study(folder: Path, as_json: bool) -> None:
     Console().print(table)
     line = ", ".join(f"{n} {s}" for s, n in counts.items())
     line += f"; {work:.1%} of the work done (estimated particle-steps; checkpoints by their share)"
+    if math.isfinite(left):
+        line += f", ~{left / 3600:.1f} CPU core-hours left at the finished runs' rate"
     Console().print(line, highlight=False)
 
 

@@ -59,6 +59,7 @@ __all__ = [
     "SweepSummary",
     "bed_group",
     "config_mismatch",
+    "cpu_left",
     "plan",
     "run_done",
     "RunState",
@@ -178,13 +179,18 @@ def stored_config_matches(path: Path, cfg: RunConfig) -> bool:
     return config_mismatch(path, cfg) is None
 
 
-def run_done(path: Path, cfg: RunConfig) -> bool:
-    """A complete result file of exactly this run's config is already at ``path``."""
+def _done_attrs(path: Path, cfg: RunConfig) -> dict[str, Any] | None:
+    """The attrs of the complete result file of exactly this config at ``path``, else None."""
     try:
         attrs = result_attrs(path)  # one read for both checks
     except Exception:
-        return False
-    return _attrs_mismatch(attrs, cfg) is None
+        return None
+    return attrs if _attrs_mismatch(attrs, cfg) is None else None
+
+
+def run_done(path: Path, cfg: RunConfig) -> bool:
+    """A complete result file of exactly this run's config is already at ``path``."""
+    return _done_attrs(path, cfg) is not None
 
 
 def redo_reason(path: Path, cfg: RunConfig) -> str | None:
@@ -207,13 +213,15 @@ def plan(spec: StudySpec, out: Path) -> list[RunTask]:
 
 
 class RunState(NamedTuple):
-    """A planned run's state: ``done``, ``partial`` or ``missing``, a note saying why, and
-    ``progress``, the share of its drag done (1 done; a checkpoint's share; else 0)."""
+    """A planned run's state: ``done``, ``partial`` or ``missing``, a note saying why,
+    ``progress``, the share of its drag done (1 done; a checkpoint's share; else 0), and
+    ``cpu_s``, the CPU seconds of a done run (NaN otherwise, or where its file has none)."""
 
     task: RunTask
     state: str
     note: str | None
     progress: float
+    cpu_s: float = math.nan
 
 
 def run_states(spec: StudySpec, out: Path) -> list[RunState]:
@@ -228,8 +236,10 @@ def run_states(spec: StudySpec, out: Path) -> list[RunState]:
     states: list[RunState] = []
     for task in plan(spec, out):
         ckpt = checkpoint_path(task.path)
-        if run_done(task.path, task.config):
-            states.append(RunState(task, "done", None, 1.0))
+        attrs = _done_attrs(task.path, task.config)
+        if attrs is not None:
+            cpu = attrs.get("cpu_s", math.nan)
+            states.append(RunState(task, "done", None, 1.0, float(cpu)))
         elif ckpt.exists():
             age = (time.time() - ckpt.stat().st_mtime) / 60
             try:
@@ -252,6 +262,30 @@ def work_done(states: Sequence[RunState]) -> float:
     finished runs whole, checkpointed ones by their progress."""
     total = sum(s.task.cost for s in states)
     return sum(s.task.cost * s.progress for s in states) / total if total > 0 else 1.0
+
+
+def cpu_left(states: Sequence[RunState]) -> float:
+    """CPU seconds the rest of a study should take: each run's work left (particle-steps,
+    as in :func:`work_done`) at the CPU seconds per particle-step of the finished runs at
+    its speed, or of all finished runs where none at its speed is. The rate per step falls
+    with the speed (more list rebuilds: at paper scale 1.96e7 particle-steps per CPU second
+    at 10.3 cm/s, 1.1e7 at 309), hence by speed. NaN before any run is done; the rates are
+    of the machine that ran them."""
+    done = [s for s in states if s.state == "done" and math.isfinite(s.cpu_s) and s.cpu_s > 0]
+    if not done:
+        return math.nan
+
+    def rate(runs: Sequence[RunState]) -> float:
+        return sum(s.cpu_s for s in runs) / sum(s.task.cost for s in runs)
+
+    overall = rate(done)
+    by_speed: dict[float, list[RunState]] = {}
+    for s in done:
+        by_speed.setdefault(s.task.point.speed, []).append(s)
+    rates = {v: rate(runs) for v, runs in by_speed.items()}
+    return sum(
+        s.task.cost * (1.0 - s.progress) * rates.get(s.task.point.speed, overall) for s in states
+    )
 
 
 def bed_group(cfg: RunConfig) -> str:
