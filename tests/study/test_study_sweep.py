@@ -24,6 +24,7 @@ from graindrag.study.sweep import (
     config_mismatch,
     plan,
     run_done,
+    run_order,
     stored_config_matches,
     sweep,
 )
@@ -328,3 +329,18 @@ def test_run_task_continues_a_killed_run_and_starts_afresh_over_a_stale_checkpoi
     again = run_task(cfg.model_dump(), str(stale), cache)
     assert again["status"] == "done" and not checkpoint_path(stale).exists()
     assert np.array_equal(read_result(stale)["drag"].values, drag_ref)
+
+
+def test_runs_with_a_checkpoint_start_first_then_the_longest(tmp_path: Path) -> None:
+    """0.5 m/s runs cost more than the 1.5 m/s ones; a 1.5 m/s run a killed sweep left
+    in flight goes before both, the others keep longest first (seed order among equals)."""
+    tasks = plan(tiny_spec(), tmp_path)
+    cost = {t.point.speed: t.cost for t in tasks}
+    assert cost[0.5] > cost[1.5]
+    order = [(t.point.speed, t.point.seed) for t in run_order(tasks)]
+    assert order == [(0.5, 0), (0.5, 1), (1.5, 0), (1.5, 1)]
+    resumed = next(t for t in tasks if (t.point.speed, t.point.seed) == (1.5, 1))
+    resumed.path.parent.mkdir(parents=True, exist_ok=True)
+    (resumed.path.parent / (resumed.path.name + ".ckpt")).write_bytes(b"in flight")
+    order = [(t.point.speed, t.point.seed) for t in run_order(tasks)]
+    assert order == [(1.5, 1), (0.5, 0), (0.5, 1), (1.5, 0)]

@@ -16,7 +16,7 @@ the settled bed: grains, seed, box, contact law, numerics; with the default
 settling task per bed goes first and the runs of that bed depend on it, so each bed is settled
 once and never by two workers at the same time. Runs are then started longest first (the
 estimated particle-steps, :func:`~.spec.estimated_cost`), which keeps the workers busy to the
-end.
+end, after the runs that left a checkpoint (:func:`run_order`).
 
 Restarting: a run whose file is complete (:func:`graindrag.io.is_complete`) and whose stored
 config equals the one the study asks for is skipped; a missing, truncated, corrupt or stale
@@ -55,6 +55,7 @@ from ..io import is_complete, result_attrs
 from .spec import RunPoint, StudySpec, estimated_cost, run_name
 
 __all__ = [
+    "RunState",
     "RunTask",
     "SweepSummary",
     "bed_group",
@@ -62,7 +63,7 @@ __all__ = [
     "cpu_left",
     "plan",
     "run_done",
-    "RunState",
+    "run_order",
     "run_states",
     "run_task",
     "settle_task",
@@ -255,6 +256,15 @@ def run_states(spec: StudySpec, out: Path) -> list[RunState]:
         else:
             states.append(RunState(task, "missing", redo_reason(task.path, task.config), 0.0))
     return states
+
+
+def run_order(todo: Sequence[RunTask]) -> list[RunTask]:
+    """The order a sweep starts its runs in: those with a checkpoint first (a killed sweep's
+    runs in flight, at most one per worker: each finishes, and lands in the record, before
+    new work starts), then longest first, which keeps the workers busy to the end."""
+    from ..checkpoint import checkpoint_path
+
+    return sorted(todo, key=lambda t: (not checkpoint_path(t.path).exists(), -t.cost))
 
 
 def work_done(states: Sequence[RunState]) -> float:
@@ -575,7 +585,7 @@ def sweep(
     if not todo:
         summary.wall_s = time.perf_counter() - t0
         return summary
-    todo.sort(key=lambda t: -t.cost)  # longest first
+    todo = run_order(todo)
     if batch is not None:
         _run_batched(todo, cache_path, batch, summary, progress, note, runner)
         summary.wall_s = time.perf_counter() - t0
