@@ -73,7 +73,8 @@ def last_seed_gap(last: xr.Dataset, rest: xr.Dataset, var: str) -> str:
     largest gap (N; relative, with the rms relative gap, where ``var`` keeps one sign, as the
     drag does, not the lift), and the gap in combined errors
     (``hypot`` of the two ``X_err``: the seed's own time error, the others' error bar), with
-    the count beyond 2 against the 4.55% a normal scatter puts there."""
+    the count beyond 2 against the 4.55% a normal scatter puts there and the mean squared
+    gap in those units (about 1 for honest errors)."""
     gap = last[var] - rest[var]
     ok = gap.notnull()
     if not bool(ok.any()):
@@ -91,7 +92,8 @@ def last_seed_gap(last: xr.Dataset, rest: xr.Dataset, var: str) -> str:
         )
     return text + (
         f"; at most {float(z.max()):.1f} combined errors ({where(z, float(z.max()))}), "
-        f"{int((z > 2).sum())} cells beyond 2 ({0.0455 * cells:.1f} expected)"
+        f"{int((z > 2).sum())} cells beyond 2 ({0.0455 * cells:.1f} expected), "
+        f"mean squared {float((z**2).mean()):.2f}"
     )
 
 

@@ -396,6 +396,6 @@ def test_the_last_seed_gap_counts_cells_beyond_two_combined_errors() -> None:
     text = gap(cells([1.025, 0.95, 1.15], 0.03), rest, "drag")
     assert "3 cells; at most 0.150 N (circle 30.9 cm/s 3.75 cm)" in text
     assert "relative at most 15.0%" in text and "at most 3.0 combined errors" in text
-    assert "1 cells beyond 2 (0.1 expected)" in text
+    assert "1 cells beyond 2 (0.1 expected), mean squared 3.42" in text  # (0.25 + 1 + 9) / 3
     rest["drag"][0, 0, 0] = -0.5  # a series that changes sign: no relative gaps
     assert "relative" not in gap(cells([1.025, 0.95, 1.15], 0.03), rest, "drag")
