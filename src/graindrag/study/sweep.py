@@ -198,9 +198,11 @@ def redo_reason(path: Path, cfg: RunConfig) -> str | None:
     """Why an existing file at ``path`` is redone (None: missing, or done)."""
     if not path.exists():
         return None
-    if not is_complete(path):
+    try:
+        attrs = result_attrs(path)  # one read, as in run_done
+    except Exception:
         return "incomplete or corrupt"
-    return config_mismatch(path, cfg)
+    return _attrs_mismatch(attrs, cfg)
 
 
 def plan(spec: StudySpec, out: Path) -> list[RunTask]:
