@@ -64,6 +64,8 @@ def _same_arrays(a: Path, b: Path) -> None:
         else:
             assert np.array_equal(x, y), name
     assert da.attrs["drag_mean"] == db.attrs["drag_mean"]
+    # the drag phase's list rebuilds survive the kills: the counter travels in the checkpoint
+    assert da.attrs["list_rebuilds"] == db.attrs["list_rebuilds"] > 0
 
 
 def test_sigkill_at_random_points_then_resume_is_bitwise(reference, env, tmp_path) -> None:

@@ -274,6 +274,7 @@ class DragExperiment:
         x_start, iy = sim.intruder_position
         return {
             "far_field_start": sim.far_field_counters(),
+            "list_rebuilds_start": sim.rebuilds,
             "start_step": start,
             "t0": sim.time,
             "steps": steps,
@@ -508,6 +509,7 @@ class DragExperiment:
             particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
             far_field=cfg.numerics.far_field,
             **sim.far_field_stats(plan.get("far_field_start")),
+            **_list_rebuilds(sim, plan),
             output=None,
         )
         return out
@@ -755,6 +757,7 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
         "frozen_events",
         "wake_events",
         "wake_rebuilds",
+        "list_rebuilds",
         "output",
         "motion",
         "x_intruder",
@@ -771,6 +774,13 @@ def summary_from_attrs(ds: xr.Dataset) -> dict[str, Any]:
     if "bed_from_cache" in out:  # NetCDF stores the boolean as 0/1
         out["bed_from_cache"] = bool(out["bed_from_cache"])
     return out
+
+
+def _list_rebuilds(sim: Simulation, plan: dict[str, Any]) -> dict[str, int]:
+    """Grain neighbour-list rebuilds of the drag phase: what a step's cost grows with at
+    speed. Left out for a run continued from a checkpoint older than the counter."""
+    start = plan.get("list_rebuilds_start")
+    return {} if start is None else {"list_rebuilds": sim.rebuilds - int(start)}
 
 
 def _plain(value: Any) -> Any:
