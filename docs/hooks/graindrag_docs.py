@@ -132,6 +132,11 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
     "frozen_events": ("1", "grains frozen during the drag, net of those unfrozen at once"),
     "wake_events": ("1", "frozen grains woken during the drag"),
     "wake_rebuilds": ("1", "neighbour-list rebuilds forced by wakes"),
+    "list_rebuilds": (
+        "1",
+        "grain neighbour-list rebuilds of the drag phase (absent when continued from an "
+        "older checkpoint)",
+    ),
     "output": ("", "the path the file was written to"),
     "motion": ("", "drag.motion: velocity, force, spring or free"),
     "direction": ("rad", "drag.direction gamma: the prescribed velocity is V (cos g, sin g)"),
