@@ -138,7 +138,11 @@ def test_movie_cli_and_errors(tiny_run: xr.Dataset, tmp_path) -> None:
 def fake_start(step: int = 1000) -> tuple[SimpleNamespace, SimpleNamespace]:
     """The few attributes of a Simulation and a SettledBed that ``plan`` reads."""
     sim = SimpleNamespace(
-        step=step, time=0.5, intruder_position=(0.04, 0.02), far_field_counters=lambda: [0] * 5
+        step=step,
+        time=0.5,
+        intruder_position=(0.04, 0.02),
+        far_field_counters=lambda: [0] * 5,
+        rebuilds=0,
     )
     return sim, SimpleNamespace(from_cache=True)
 
