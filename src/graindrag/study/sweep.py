@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from ..config import RunConfig, flatten_for_attrs
-from ..io import is_complete, result_attrs
+from ..io import result_attrs
 from .spec import RunPoint, StudySpec, estimated_cost, run_name
 
 __all__ = [
@@ -180,29 +180,25 @@ def stored_config_matches(path: Path, cfg: RunConfig) -> bool:
     return config_mismatch(path, cfg) is None
 
 
-def _done_attrs(path: Path, cfg: RunConfig) -> dict[str, Any] | None:
-    """The attrs of the complete result file of exactly this config at ``path``, else None."""
+UNREADABLE = "incomplete or corrupt"
+
+
+def _file_state(path: Path, cfg: RunConfig) -> tuple[dict[str, Any] | None, str | None]:
+    """One read of the file at ``path``: its attrs if it is the complete result of exactly
+    this config, else why the next sweep redoes it ((None, None): no file there)."""
+    if not path.exists():
+        return None, None
     try:
-        attrs = result_attrs(path)  # one read for both checks
+        attrs = result_attrs(path)
     except Exception:
-        return None
-    return attrs if _attrs_mismatch(attrs, cfg) is None else None
+        return None, UNREADABLE
+    reason = _attrs_mismatch(attrs, cfg)
+    return (attrs, None) if reason is None else (None, reason)
 
 
 def run_done(path: Path, cfg: RunConfig) -> bool:
     """A complete result file of exactly this run's config is already at ``path``."""
-    return _done_attrs(path, cfg) is not None
-
-
-def redo_reason(path: Path, cfg: RunConfig) -> str | None:
-    """Why an existing file at ``path`` is redone (None: missing, or done)."""
-    if not path.exists():
-        return None
-    try:
-        attrs = result_attrs(path)  # one read, as in run_done
-    except Exception:
-        return "incomplete or corrupt"
-    return _attrs_mismatch(attrs, cfg)
+    return _file_state(path, cfg)[0] is not None
 
 
 def plan(spec: StudySpec, out: Path) -> list[RunTask]:
@@ -239,7 +235,7 @@ def run_states(spec: StudySpec, out: Path) -> list[RunState]:
     states: list[RunState] = []
     for task in plan(spec, out):
         ckpt = checkpoint_path(task.path)
-        attrs = _done_attrs(task.path, task.config)
+        attrs, reason = _file_state(task.path, task.config)
         if attrs is not None:
             cpu = attrs.get("cpu_s", math.nan)
             states.append(RunState(task, "done", None, 1.0, float(cpu)))
@@ -253,10 +249,10 @@ def run_states(spec: StudySpec, out: Path) -> list[RunState]:
                 continue
             note = f"checkpoint at {done:.0%} of the drag, written {age:.0f} min ago"
             states.append(RunState(task, "partial", note, done))
-        elif task.path.exists() and not is_complete(task.path):
-            states.append(RunState(task, "partial", "incomplete or corrupt file", 0.0))
+        elif reason == UNREADABLE:
+            states.append(RunState(task, "partial", f"{UNREADABLE} file", 0.0))
         else:
-            states.append(RunState(task, "missing", redo_reason(task.path, task.config), 0.0))
+            states.append(RunState(task, "missing", reason, 0.0))
     return states
 
 
@@ -575,10 +571,10 @@ def sweep(
     cache_path = str(Path(cache).resolve() if cache is not None else out / BEDS_DIR)
     todo = []
     for t in tasks:
-        if run_done(t.path, t.config):
+        attrs, reason = _file_state(t.path, t.config)
+        if attrs is not None:
             continue
         todo.append(t)
-        reason = redo_reason(t.path, t.config)
         if reason:
             note(f"redoing {t.name}: {reason}")
     summary = SweepSummary(
