@@ -5,6 +5,7 @@ a study mixing numerical settings is refused with the mix listed."""
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import warnings
 from pathlib import Path
@@ -353,10 +354,32 @@ def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> No
         rec.export_study(other, record, merge=True)
 
 
+# The heading of each claim table written from the committed record as it stands. The speed
+# table joins when it is rewritten at five seeds: until then it quotes an earlier record.
+TABLES_ON_THE_RECORD = {"depth": "### The claims at full scale (five seeds)"}
+THREE_DECIMALS = re.compile(r"(?<![\d.])-?\d+\.\d{3}(?!\d)")
+
+
+def _three_decimal_numbers(text: str) -> set[str]:
+    """Numbers written with three decimals (the N and SE values the numbers scripts print),
+    signs kept but "+" dropped, and ranges such as 0.034-0.070 read as two numbers."""
+    return set(THREE_DECIMALS.findall(re.sub(r"(\d)-(?=[\d.])", r"\1 ", text).replace("+", "")))
+
+
+def _claim_table_rows(heading: str) -> str:
+    """The table rows of the section of docs/reproduction.md under ``heading``."""
+    page = (COMMITTED.parent / "reproduction.md").read_text()
+    section = page.split(heading, 1)[1].split("\n## ", 1)[0]
+    return "\n".join(row for row in section.splitlines() if row.startswith("|"))
+
+
 @pytest.mark.parametrize("design", ["depth", "speed"])
 def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -> None:
     """docs/reproduction/{depth,speed}_numbers.py print the numbers each section quotes, from
-    the committed record alone; they must keep running as the records grow."""
+    the committed record alone; they must keep running as the records grow. Where a claim
+    table is written from the committed record, each three-decimal number in its rows must be
+    one the script prints: a number left behind when the record grows by a seed, or mistyped,
+    fails (at four seeds, 18 of the 85 in the speed table of three seeds would)."""
     import runpy
 
     record = COMMITTED / f"paper-{design}-full"
@@ -371,6 +394,11 @@ def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -
     assert f"{runs} runs, seeds" in text and "circle > inverted > half at" in text
     if design == "speed":
         assert "against the mean of seeds" in text
+    if design in TABLES_ON_THE_RECORD:
+        quoted = _three_decimal_numbers(_claim_table_rows(TABLES_ON_THE_RECORD[design]))
+        assert len(quoted) > 50, "the claim table was not found"
+        missing = sorted(quoted - _three_decimal_numbers(text))
+        assert not missing, f"the claim table quotes numbers not on the record: {missing}"
 
 
 def test_the_last_seed_gap_counts_cells_beyond_two_combined_errors() -> None:
