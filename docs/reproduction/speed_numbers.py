@@ -32,8 +32,14 @@ SERIES = (
     "contacts_bottom",
     "wake_density",
 )
-#: The speed ranges of the drag laws (m/s): all, 41-309 and 103-309 cm/s; 10.3-41.2 cm/s.
-RANGES = {"all": (0.0, 9.0), "41-309": (0.41, 9.0), "103-309": (1.03, 9.0)}
+#: The speed ranges of the drag laws (m/s): all, 41-309, 103-309 and 164.8-309 cm/s (where
+#: the trail is open at every depth); and the slow line's 10.3-41.2 cm/s.
+RANGES = {
+    "all": (0.0, 9.0),
+    "41-309": (0.41, 9.0),
+    "103-309": (1.03, 9.0),
+    "164.8-309": (1.64, 9.0),
+}
 SLOW = (0.0, 0.42)
 
 
@@ -186,17 +192,21 @@ def main(record: Path) -> None:
         f"{int(lift.count())}, the smallest {float(low_se):.1f} SE"
     )
 
-    print("\n[circle top and bottom lift: a + b V^2 chi2/dof]")
+    print("\n[circle top and bottom lift: a + b V^2 chi2/dof, largest miss, residual signs]")
     for part, d, ranges in (
         ("lift_top", 0.0375, ((0.0, 9.0), (0.82, 9.0))),
         ("lift_bottom", 0.15, ((0.0, 9.0), (0.0, 0.83), (0.0, 0.42), (0.82, 9.0))),
     ):
         for lo, hi in ranges:
-            sub = speeds_in(avg, lo, hi).sel(shape=["circle"], depth=[d])
-            f = an.fit_lift_speed(sub, part.split("_")[1])
+            sub = speeds_in(avg, lo, hi).sel(shape="circle", depth=d)
+            f = an.fit_lift_speed(sub.expand_dims(["shape", "depth"]), part.split("_")[1])
+            v = sub["speed"].values
+            miss = sub[part].values - (float(f["a"].squeeze()) + float(f["b"].squeeze()) * v**2)
+            turns = int(np.count_nonzero(np.diff(np.sign(miss)) != 0))
             print(
                 f"  {part} {d * 100:g} cm, {lo * 100:g}-{min(hi, 3.09) * 100:g} cm/s "
-                f"({sub.sizes['speed']} speeds): {float(f['chi2_red'].squeeze()):.1f}"
+                f"({v.size} speeds): {float(f['chi2_red'].squeeze()):.1f}; misses by at most "
+                f"{1000 * np.abs(miss).max():.1f} mN, residuals change sign {turns} times"
             )
 
     print("\n[lift profile] circle at 15 cm: largest L(phi) bin below / above (N)")
