@@ -198,10 +198,11 @@ def main(record: Path) -> None:
         ("lift_bottom", 0.15, ((0.0, 9.0), (0.0, 0.83), (0.0, 0.42), (0.82, 9.0))),
     ):
         for lo, hi in ranges:
-            sub = speeds_in(avg, lo, hi).sel(shape="circle", depth=d)
-            f = an.fit_lift_speed(sub.expand_dims(["shape", "depth"]), part.split("_")[1])
+            sub = speeds_in(avg, lo, hi).sel(shape=["circle"], depth=[d])
+            f = an.fit_lift_speed(sub, part.split("_")[1])
             v = sub["speed"].values
-            miss = sub[part].values - (float(f["a"].squeeze()) + float(f["b"].squeeze()) * v**2)
+            a, b = float(f["a"].squeeze()), float(f["b"].squeeze())
+            miss = sub[part].values.ravel() - (a + b * v**2)
             turns = int(np.count_nonzero(np.diff(np.sign(miss)) != 0))
             print(
                 f"  {part} {d * 100:g} cm, {lo * 100:g}-{min(hi, 3.09) * 100:g} cm/s "
