@@ -273,6 +273,17 @@ def main(record: Path) -> None:
 
         print("\n[seed check] graindrag report's seed_consistency table")
         print(an.seed_consistency_table(ds).to_string(index=False))
+        check = an.seed_consistency(ds)
+        for var in ("drag", "lift"):
+            ratio = (check[f"{var}_chi2"] / check[f"{var}_dof"]).stack(
+                cell=("shape", "speed", "depth")
+            )
+            tail = ratio[ratio > 4.0].sortby(lambda r: -r)
+            cells = ", ".join(
+                f"{s} {v * 100:g} cm/s {d * 100:g} cm ({float(r):.1f})"
+                for (s, v, d), r in zip(tail["cell"].values, tail.values, strict=True)
+            )
+            print(f"  {var} cells with chi2/dof above 4: {cells or 'none'}")
         # the depth design's speeds (61.8, 164.8, 247.2 cm/s), for its seed check by depth
         sub = ds.sel(
             speed=[v for v in ds["speed"].values if round(v * 100, 1) in (61.8, 164.8, 247.2)]
