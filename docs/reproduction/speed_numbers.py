@@ -278,12 +278,12 @@ def main(record: Path) -> None:
             ratio = (check[f"{var}_chi2"] / check[f"{var}_dof"]).stack(
                 cell=("shape", "speed", "depth")
             )
-            tail = ratio[ratio > 4.0].sortby(lambda r: -r)
+            tail = ratio[ratio > an.SEED_TAIL_CHI2_RED].sortby(lambda r: -r)
             cells = ", ".join(
                 f"{s} {v * 100:g} cm/s {d * 100:g} cm ({float(r):.1f})"
                 for (s, v, d), r in zip(tail["cell"].values, tail.values, strict=True)
             )
-            print(f"  {var} cells with chi2/dof above 4: {cells or 'none'}")
+            print(f"  {var} cells with chi2/dof above {an.SEED_TAIL_CHI2_RED:g}: {cells or 'none'}")
         # the depth design's speeds (61.8, 164.8, 247.2 cm/s), for its seed check by depth
         sub = ds.sel(
             speed=[v for v in ds["speed"].values if round(v * 100, 1) in (61.8, 164.8, 247.2)]

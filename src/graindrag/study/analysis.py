@@ -408,11 +408,16 @@ def seed_consistency(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
+# chi2/dof above which a cell's seeds disagree: for two seeds, a gap beyond 2 combined errors
+SEED_TAIL_CHI2_RED = 4.0
+
+
 def seed_consistency_table(ds: xr.Dataset):
     """:func:`seed_consistency` pooled over the cells with two or more seeds, a row per series:
     ``cells``, ``dof``, ``chi2_red`` (sum of chi2 over sum of dof), ``scatter_ratio``
     (its square root: the seed scatter in units of the time errors) and ``cells_beyond_2``
-    (cells whose chi2/dof exceeds 4, for two seeds a difference beyond 2 combined errors).
+    (cells whose chi2/dof exceeds ``SEED_TAIL_CHI2_RED``, 4: for two seeds a difference
+    beyond 2 combined errors).
     A series without scatter to speak of (chi2/dof below 1e-6: one the runs impose) has no
     row; the table is empty where no cell has two seeds."""
     import pandas as pd
@@ -428,7 +433,7 @@ def seed_consistency_table(ds: xr.Dataset):
         chi2_red = float(chi2.sum()) / total_dof
         if chi2_red < 1e-6:  # imposed, not measured (the speed of a dragged intruder)
             continue
-        beyond = int((chi2 / dof > 4.0).sum())
+        beyond = int((chi2 / dof > SEED_TAIL_CHI2_RED).sum())
         rows.append((s, cells, total_dof, chi2_red, math.sqrt(chi2_red), beyond))
     columns = ["series", "cells", "dof", "chi2_red", "scatter_ratio", "cells_beyond_2"]
     return pd.DataFrame(rows, columns=columns)
