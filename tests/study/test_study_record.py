@@ -355,12 +355,6 @@ def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> No
 
 
 SECTIONS = {"depth": "## Full scale, depth design", "speed": "## Full scale, speed design"}
-# A section whose claim table lags its record names the commit whose record it was written
-# from, in this sentence; the table's numbers are then checked against that record.
-TABLE_RECORD = re.compile(
-    r"claim table below and its seed check are those of [^.]*?the record of\s+commit\s+"
-    r"([0-9a-f]{7,40})"
-)
 THREE_DECIMALS = re.compile(r"(?<![\d.])-?\d+\.\d{3}(?!\d)")
 
 
@@ -382,35 +376,15 @@ def _claim_table_rows(section: str) -> str:
     return "\n".join(row for row in claims.splitlines() if row.startswith("|"))
 
 
-def _record_of_commit(commit: str, design: str, into: Path) -> Path:
-    """runs.csv and averaged.nc of ``design``'s record as of ``commit``, out of git."""
-    import subprocess
-
-    into.mkdir()
-    for name in ("runs.csv", "averaged.nc"):
-        path = f"docs/reproduction/paper-{design}-full/{name}"
-        try:
-            blob = subprocess.run(
-                ["git", "-C", str(COMMITTED), "show", f"{commit}:{path}"],
-                capture_output=True,
-                check=True,
-            ).stdout
-        except (OSError, subprocess.CalledProcessError) as err:
-            pytest.skip(f"the record of commit {commit} is not in this checkout: {err}")
-        (into / name).write_bytes(blob)
-    return into
-
-
 @pytest.mark.parametrize("design", ["depth", "speed"])
-def test_the_record_numbers_scripts_read_the_committed_records(design, capsys, tmp_path) -> None:
+def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -> None:
     """docs/reproduction/{depth,speed}_numbers.py print the numbers each section quotes, from
     the committed record alone; they must keep running as the records grow. Each
     three-decimal number in the rows of the section's claim table must be one the script
-    prints from the record the table is written from (the committed one, or the commit the
-    section names). It is a membership check: a number left behind when the record grows by
-    a seed, or mistyped, fails unless it equals some other printed number (at four seeds,
-    18 of the 85 in the speed table of three seeds fail; a one-digit slip of 0.163 passes,
-    0.164 being printed elsewhere)."""
+    prints from the committed record, from which both tables are written. It is a membership
+    check: a number left behind when the record grows by a seed, or mistyped, fails unless it
+    equals some other printed number (at four seeds, 18 of the 85 in the speed table of three
+    seeds fail; a one-digit slip of 0.163 passes, 0.164 being printed elsewhere)."""
     import runpy
 
     record = COMMITTED / f"paper-{design}-full"
@@ -426,12 +400,7 @@ def test_the_record_numbers_scripts_read_the_committed_records(design, capsys, t
     if design == "speed":
         assert "against the mean of seeds" in text
 
-    section = _section(design)
-    lagging = TABLE_RECORD.search(section)
-    if lagging:
-        script["main"](_record_of_commit(lagging.group(1), design, tmp_path / "table_record"))
-        text = capsys.readouterr().out
-    quoted = _three_decimal_numbers(_claim_table_rows(section))
+    quoted = _three_decimal_numbers(_claim_table_rows(_section(design)))
     assert len(quoted) > 50, "the claim table was not found"
     missing = sorted(quoted - _three_decimal_numbers(text))
     assert not missing, f"the claim table quotes numbers not on its record: {missing}"
