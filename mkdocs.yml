@@ -78,9 +78,14 @@ nav:
       - Reading and combining results with xarray: tutorials/03_xarray.py
       - A custom intruder outline: tutorials/04_custom_outline.py
   - Time step: timestep.md
-  - Resistive force theory: rft.md
+  - Resistive force theory:
+      - Resistive force theory: rft.md
+      - RFT tables: rft/tables.md
   - Dynamics: dynamics.md
   - Reproduction record: reproduction.md
-  - Performance: performance.md
-  - Comparison with LAMMPS: vs_lammps.md
+  - Performance:
+      - Performance: performance.md
+      - The frozen far field: performance/far-field.md
+      - GPU backend (experimental): performance/gpu.md
+      - Comparison with LAMMPS: vs_lammps.md
   - API reference: reference/index.md
