@@ -30,6 +30,8 @@ from rich.table import Table
 from .cli_errors import fail as _fail
 from .config import RunConfig
 from .configure import InputError, build_config, default_output, load_toml, parse_sets
+from .motion import mode_names_text
+from .shapes import shape_names_text
 
 app = typer.Typer(
     add_completion=False,
@@ -130,9 +132,7 @@ Opt = typer.Option
 
 @app.command()
 def run(
-    shape: Annotated[
-        str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon, plate")
-    ] = None,
+    shape: Annotated[str | None, Opt(help=shape_names_text())] = None,
     diameter: Annotated[
         str | None, Opt(help='intruder diameter, e.g. "2.54 cm" (reference length of every shape)')
     ] = None,
@@ -170,7 +170,7 @@ def run(
     checkpoint_wall: Annotated[
         float, Opt(help="write a checkpoint every this many seconds of wall time (0: never)")
     ] = 600.0,
-    motion: Annotated[str | None, Opt(help="velocity (default), force, spring or free")] = None,
+    motion: Annotated[str | None, Opt(help=mode_names_text())] = None,
     force: Annotated[
         str | None, Opt(help='force mode: "0.3 N" (along +x) or "0.3 N, -0.1 N"')
     ] = None,

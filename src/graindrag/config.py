@@ -40,20 +40,29 @@ is named here and its default documented:
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal, get_args
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any, Literal, get_args
 
 from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
     ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
 )
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import core_schema
 
 from .units import to_si
+
+if TYPE_CHECKING:
+    from .shapes import ShapeSpec
 
 
 def _unit(unit: str) -> BeforeValidator:
@@ -101,8 +110,71 @@ Dof = Literal["x", "y", "rotation"]
 #: Most configurations one result file stores (``measure.snapshots``, ``snapshot_every``).
 MAX_SNAPSHOTS = 1000
 
-SHAPES = ("circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate")
-Shape = Literal["circle", "half_circle", "inverted_half_circle", "ellipse", "polygon", "plate"]
+
+@dataclass(frozen=True)
+class Registered:
+    """Annotation of a ``str`` option whose allowed values are the names in a registry.
+
+    ``names`` is called at validation time, so an entry registered later at runtime is
+    accepted, and this module imports no registry (nor the Numba kernels behind the motion
+    modes) when it is imported. The JSON schema lists the names registered when it is made.
+    """
+
+    what: str  # "shape", "motion mode"
+    names: Callable[[], tuple[str, ...]]
+    adder: str  # the function that registers a new one
+
+    def allowed(self) -> tuple[str, ...]:
+        """The names registered now."""
+        return self.names()
+
+    def check(self, value: str) -> str:
+        allowed = self.allowed()
+        if value not in allowed:
+            raise ValueError(
+                f"{value!r} is not a registered {self.what}; allowed: {', '.join(allowed)} "
+                f"(add one with {self.adder})"
+            )
+        return value
+
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: GetCoreSchemaHandler
+    ) -> core_schema.CoreSchema:
+        return core_schema.no_info_after_validator_function(self.check, handler(source))
+
+    def __get_pydantic_json_schema__(
+        self, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        out = handler(schema)
+        out["enum"] = list(self.allowed())
+        return out
+
+
+def _shape_names() -> tuple[str, ...]:
+    from .shapes import shape_names
+
+    return shape_names()
+
+
+def _mode_names() -> tuple[str, ...]:
+    from .motion import MODES
+
+    return tuple(MODES)
+
+
+#: An intruder shape: a name in the registry :mod:`graindrag.shapes`.
+Shape = Annotated[str, Registered("shape", _shape_names, "graindrag.shapes.register_shape")]
+#: A motion mode: a name in the registry :data:`graindrag.motion.MODES`.
+MotionMode = Annotated[
+    str, Registered("motion mode", _mode_names, "graindrag.motion.register_mode")
+]
+
+
+def __getattr__(name: str) -> tuple[str, ...]:
+    """``SHAPES``: the names of every registered shape (read from the registry each time)."""
+    if name == "SHAPES":
+        return _shape_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class Section(BaseModel):
@@ -178,7 +250,9 @@ class Container(Section):
 class Intruder(Section):
     """The intruder's shape; the drag speed and depth are in :class:`Drag`."""
 
-    shape: Shape = "circle"
+    shape: Shape = Field(
+        "circle", description="a shape of the registry graindrag.shapes (see Extending)"
+    )
     diameter: Length = Field(0.0254, gt=0.0, le=10.0)
     semi_major: Length | None = Field(None, gt=0.0, description="ellipse; default diameter/2")
     semi_minor: Length | None = Field(None, gt=0.0, description="ellipse; default diameter/4")
@@ -195,14 +269,17 @@ class Intruder(Section):
 
     @model_validator(mode="after")
     def _shape_params(self) -> Intruder:
-        if self.shape == "polygon" and not self.vertices:
-            raise ValueError("intruder.vertices is required for shape 'polygon' (>= 3 points)")
-        if self.shape == "plate" and not self.plate_thickness < self.plate_length:
-            raise ValueError(
-                f"intruder.thickness={self.plate_thickness:g} m must be < intruder.length="
-                f"{self.plate_length:g} m for shape 'plate'"
-            )
+        """The shape's own check of the options it reads (its registry entry)."""
+        check = self.spec().check
+        if check is not None:
+            check(self)
         return self
+
+    def spec(self) -> ShapeSpec:
+        """This shape's entry in the registry :mod:`graindrag.shapes`."""
+        from .shapes import get_shape
+
+        return get_shape(self.shape, "intruder.shape")
 
     @property
     def plate_length(self) -> float:
@@ -216,10 +293,10 @@ class Intruder(Section):
 
     @property
     def extent(self) -> float:
-        """Diameter used by the wall checks: ``diameter``, or a longer plate's length."""
-        if self.shape == "plate":
-            return max(self.diameter, self.plate_length)
-        return self.diameter
+        """Size used by the wall checks: ``diameter``, or what the shape's entry says (a
+        longer plate's length)."""
+        extent = self.spec().extent
+        return float(extent(self)) if extent is not None else self.diameter
 
 
 class Bed(Section):
@@ -278,8 +355,8 @@ class Drag(Section):
     start_x: Length | None = Field(None, gt=0.0, description="default 1.5 intruder diameters")
     # motion modes (graindrag.motion); speed is the spring end's speed in spring mode and
     # the expected speed (for dt and the default duration) in force and free modes
-    motion: Literal["velocity", "force", "spring", "free"] = Field(
-        "velocity", description="velocity, force, spring or free (see graindrag.motion)"
+    motion: MotionMode = Field(
+        "velocity", description="a mode of the registry graindrag.motion.MODES (see there)"
     )
     force: ForceVector = Field((0.0, 0.0), description="applied force in force mode (N)")
     spring_k: SpringStiffness | None = Field(None, gt=0.0, description="spring mode (N/m)")

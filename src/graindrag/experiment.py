@@ -43,38 +43,18 @@ from .bed import (
 from .checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from .config import RunConfig, flatten_for_attrs
 from .configure import config_from_overrides
-from .intruder import Outline, make_outline
+from .intruder import Outline
 from .io import FORMAT_VERSION, is_complete, read_result, write_result
 from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
 from .measure.protocol import check_recorder
 from .motion import lowest_point, motion_axes, motion_from_config, run_steps
 from .physics import froude, hertz_contact_time
+from .shapes import outline_from_config as outline_from_config  # re-export
 from .simulation import Simulation, auto_dt, check_dt
 from .state import GrainState
 
 Progress = Callable[[float, float, str], None]
 BedSource = SettledBed | str | os.PathLike[str]
-
-
-def outline_from_config(cfg: RunConfig) -> Outline:
-    """The intruder outline that ``cfg.intruder`` describes."""
-    it = cfg.intruder
-    if it.shape in ("circle", "half_circle", "inverted_half_circle"):
-        return make_outline(it.shape, diameter=it.diameter)
-    if it.shape == "ellipse":
-        a = it.semi_major if it.semi_major is not None else 0.5 * it.diameter
-        b = it.semi_minor if it.semi_minor is not None else 0.25 * it.diameter
-        return make_outline(
-            "ellipse", semi_major=a, semi_minor=b, angle_of_attack=it.angle_of_attack
-        )
-    if it.shape == "plate":
-        return make_outline(
-            "plate",
-            length=it.plate_length,
-            thickness=it.plate_thickness,
-            angle_of_attack=it.angle_of_attack,
-        )
-    return make_outline("polygon", vertices=np.asarray(it.vertices, dtype=float))
 
 
 def check_path_depth(cfg: RunConfig, outline: Outline, surface: float) -> None:

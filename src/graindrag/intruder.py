@@ -3,13 +3,15 @@
 Every builder returns an :class:`Outline` whose ``prims`` array follows the row layout of
 :mod:`graindrag.kernels.geometry` (body frame, counter-clockwise, SI units: metres and
 radians). The drag direction is +x; angles are counter-clockwise from +x.
+
+The named shapes (``intruder.shape``) are the entries of the registry :mod:`graindrag.shapes`,
+whose built-in entries build through the functions here; :data:`SHAPES` is its current list of
+names and :func:`make_outline` builds one by name.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,15 +28,16 @@ from .kernels.geometry import (
     closest_points,
     is_inside,
 )
+from .shapes import make_outline as make_outline  # re-export: the registry dispatches
+from .shapes import shape_names
 
-SHAPES: tuple[str, ...] = (
-    "circle",
-    "half_circle",
-    "inverted_half_circle",
-    "ellipse",
-    "polygon",
-    "plate",
-)
+
+def __getattr__(name: str) -> tuple[str, ...]:
+    """``SHAPES``: the names of every registered shape (read from the registry each time)."""
+    if name == "SHAPES":
+        return shape_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 _JOIN_RTOL = 1e-9  # consecutive rows must meet to this fraction of the outline's size
 
@@ -497,34 +500,3 @@ def plate(length: float, thickness: float, angle_of_attack: float = 0.0) -> Outl
         ]
     )
     return Outline(prims, "plate", ("lower", "end_plus", "upper", "end_minus"))
-
-
-_BUILDERS: dict[str, Callable[..., Outline]] = {
-    "circle": circle,
-    "half_circle": half_circle,
-    "inverted_half_circle": inverted_half_circle,
-    "ellipse": ellipse,
-    "polygon": polygon,
-    "plate": plate,
-}
-
-
-def make_outline(shape: str, **params: object) -> Outline:
-    """Build the outline named ``shape`` (one of :data:`SHAPES`) from its parameters."""
-    builder = _BUILDERS.get(shape)
-    if builder is None:
-        raise ValueError(f"shape must be one of {', '.join(SHAPES)}; got {shape!r}")
-    sig = inspect.signature(builder)
-    unknown = sorted(set(params) - set(sig.parameters))
-    if unknown:
-        raise ValueError(
-            f"unknown parameter(s) {unknown} for shape {shape!r}; allowed: {list(sig.parameters)}"
-        )
-    missing = [
-        p.name
-        for p in sig.parameters.values()
-        if p.default is inspect.Parameter.empty and p.name not in params
-    ]
-    if missing:
-        raise ValueError(f"shape {shape!r} requires parameter(s) {missing}")
-    return builder(**params)

@@ -6,22 +6,15 @@ half circle it means a body weighted to put its centre of mass there). Each dof 
 (moves at a prescribed velocity, zero unless set) or free (velocity Verlet with the contact
 force plus the mode's applied force, see :mod:`graindrag.kernels.motion`).
 
-=========  ================================================  =================================
-mode       what moves it                                     dofs locked by default
-=========  ================================================  =================================
-velocity   prescribed velocity (and optional spin; with      all (x, y, rotation)
-           ``lock = "x,y"`` the rotation is free)
-force      a constant applied force ``drag.force``           y, rotation
-spring     a spring ``drag.spring_k`` whose far end moves    y, rotation
-           at ``drag.speed`` along +x (zero rest length,
-           starting unstretched at the reference point)
-free       launched at ``drag.launch_velocity``; then only   none
-           gravity and the grains act
-=========  ================================================  =================================
-
-:data:`MODES` is the one registry: a new mode is a new entry there (a new force law, a
-branch in :func:`graindrag.kernels.motion.external_force`); the engine's step loop and the
-Simulation do not change.
+The modes are the entries of the registry :data:`MODES` (velocity, force, spring and free
+built in; :func:`mode_table` lists them with their default locks). Each entry
+(:class:`ModeSpec`) holds the kernel code, the dofs locked by default, a description and its
+builder, which turns the ``drag`` options into the mode's :class:`Motion` parameters and the
+intruder's initial velocity. Every mode is a parameter set of one force law, a constant load
+plus a zero-length spring whose far end moves at a constant velocity
+(:func:`graindrag.kernels.motion.external_force`), so a new mode built of these is one
+:func:`register_mode` entry in one module; the engine's step loop and the Simulation do not
+change (a new force law is a new branch in that kernel function).
 
 Mass convention (2D). The grain masses of the paper (34.9 mg, 50.8 mg for 3.0, 3.4 mm) are
 those of glass SPHERES (2470 kg/m^3) of those diameters, i.e. each disk's mass is
@@ -38,9 +31,8 @@ polygon of the exact outline, rescaled to its exact area). ``drag.intruder_mass`
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-from functools import partial
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -55,22 +47,97 @@ DOFS = ("x", "y", "rotation")
 STEEL_DENSITY = 7850.0  # kg/m^3
 
 
+Velocity = tuple[float, float]
+#: A mode's builder: ``(cfg, base) -> (motion, initial velocity)``; ``base`` is the
+#: :class:`Motion` of this mode with its mass, inertia, gravity and locks already set.
+ModeBuilder = Callable[["RunConfig", "Motion"], tuple["Motion", Velocity]]
+
+
+def _unbuilt(cfg: RunConfig, base: Motion) -> tuple[Motion, Velocity]:
+    """Builder of an entry made without one: the base parameters, starting at rest."""
+    return base, (0.0, 0.0)
+
+
 @dataclass(frozen=True)
 class ModeSpec:
-    """One motion mode: its kernel code, default locks and a one-line description."""
+    """One motion mode: its kernel code, default locks, a one-line description and builder.
+
+    ``duration_factor``: a responding mode's default run time is this factor x travel /
+    speed. ``prescribed``: x and y always move at the prescribed velocity (the run lasts
+    travel / speed and may go along ``drag.direction``).
+    """
 
     code: int
     default_locks: tuple[str, ...]
     description: str
     duration_factor: float = 1.0  # default run time = factor * travel / speed
+    build: ModeBuilder = _unbuilt
+    prescribed: bool = False
+    name: str = ""
 
 
-MODES: dict[str, ModeSpec] = {
-    "velocity": ModeSpec(km.MODE_VELOCITY, DOFS, "prescribed velocity and spin"),
-    "force": ModeSpec(km.MODE_FORCE, ("y", "rotation"), "constant applied force", 2.0),
-    "spring": ModeSpec(km.MODE_SPRING, ("y", "rotation"), "spring whose far end moves at V"),
-    "free": ModeSpec(km.MODE_FREE, (), "launched, then gravity and grains only", 2.0),
-}
+#: The motion-mode registry: name -> entry (:func:`register_mode` adds one).
+MODES: dict[str, ModeSpec] = {}
+
+
+def register_mode(
+    name: str,
+    code: int,
+    default_locks: Sequence[str],
+    description: str,
+    *,
+    duration_factor: float = 1.0,
+    prescribed: bool = False,
+    replace: bool = False,
+) -> Callable[[ModeBuilder], ModeBuilder]:
+    """Decorator: register the decorated builder as the motion mode ``name``.
+
+    ``code`` is one of the kernel's mode codes (:mod:`graindrag.kernels.motion`,
+    ``MODE_*``: the CUDA engine runs ``MODE_VELOCITY`` only); the builder receives the run's
+    config and the mode's base :class:`Motion` and returns the final one (for instance
+    ``dataclasses.replace(base, force=...)``) with the initial velocity. A name registered
+    twice is an error unless ``replace``. Returns the builder unchanged.
+    """
+    if not name.isidentifier():
+        raise ValueError(f"a mode name must be an identifier (letters, digits, _), got {name!r}")
+    if code not in (km.MODE_VELOCITY, km.MODE_FORCE, km.MODE_SPRING, km.MODE_FREE):
+        raise ValueError(f"mode {name!r}: code must be a kernel MODE_* code, got {code!r}")
+    locks = tuple(default_locks)
+    check_locks(locks)
+
+    def decorate(build: ModeBuilder) -> ModeBuilder:
+        if name in MODES and not replace:
+            raise ValueError(f"motion mode {name!r} is already registered (pass replace=True)")
+        MODES[name] = ModeSpec(code, locks, description, duration_factor, build, prescribed, name)
+        return build
+
+    return decorate
+
+
+def get_mode(name: str) -> ModeSpec:
+    """The entry of mode ``name``; ValueError naming ``drag.motion`` and the allowed modes."""
+    spec = MODES.get(name)
+    if spec is None:
+        raise ValueError(
+            f"drag.motion must be one of {', '.join(MODES)}, got {name!r} (new modes: "
+            "graindrag.motion.register_mode)"
+        )
+    return spec
+
+
+def mode_names_text() -> str:
+    """The registered modes for help texts: ``velocity (default), force, spring or free``."""
+    names = [f"{n} (default)" if n == "velocity" else n for n in MODES]
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+
+
+def mode_table() -> str:
+    """The registry as a Markdown table: mode, dofs locked by default, description."""
+    rows = ["| mode | locked by default | description |", "|---|---|---|"]
+    for name, spec in MODES.items():
+        locks = ", ".join(spec.default_locks) or "none"
+        rows.append(f"| `{name}` | {locks} | {spec.description} |")
+    return "\n".join(rows)
 
 
 def check_locks(locks: Sequence[str]) -> frozenset[str]:
@@ -96,8 +163,7 @@ class Motion:
     locks: frozenset[str] = field(default_factory=lambda: frozenset(DOFS))
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ValueError(f"drag.motion must be one of {', '.join(MODES)}, got {self.mode!r}")
+        get_mode(self.mode)
         check_locks(tuple(self.locks))
         free = set(DOFS) - set(self.locks)
         if ({"x", "y"} & free) and not (0.0 < self.mass < math.inf):
@@ -110,7 +176,7 @@ class Motion:
     def vector(self) -> np.ndarray:
         """The float64 parameter vector of :mod:`graindrag.kernels.motion`."""
         p = np.zeros(km.N_MPAR)
-        p[km.MP_MODE] = MODES[self.mode].code
+        p[km.MP_MODE] = get_mode(self.mode).code
         p[km.MP_INV_M] = 1.0 / self.mass
         p[km.MP_INV_I] = 1.0 / self.inertia
         p[km.MP_FX], p[km.MP_FY] = self.force
@@ -185,37 +251,71 @@ def _check_centroid(outline: Outline) -> None:
 
 
 def motion_from_config(cfg: RunConfig, outline: Outline) -> tuple[Motion, tuple[float, float]]:
-    """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity."""
+    """The run's :class:`Motion` and the intruder's initial (or prescribed) velocity.
+
+    The generic part (locks, the centroid check of a free rotation, mass and inertia) is done
+    here; the mode's registry entry builds the rest.
+    """
     d = cfg.drag
-    spec = MODES[d.motion]
+    spec = get_mode(d.motion)
     locks = check_locks(d.lock if d.lock is not None else spec.default_locks)
-    if d.motion == "velocity" and not {"x", "y"} <= locks:
+    if spec.prescribed and not {"x", "y"} <= locks:
         raise ValueError(
-            "drag.lock in velocity mode must keep x and y locked (prescribed); only the "
+            f"drag.lock in {d.motion} mode must keep x and y locked (prescribed); only the "
             f"rotation may be free ('x,y'), got {','.join(sorted(locks)) or 'none'}"
         )
     if "rotation" not in locks:
         _check_centroid(outline)
     mass, inertia = mass_and_inertia(cfg, outline)
-    motion_with = partial(
-        Motion,
-        mode=d.motion,
-        mass=mass,
-        inertia=inertia,
-        gravity=d.gravity_on_intruder,
-        locks=locks,
+    base = Motion(
+        mode=d.motion, mass=mass, inertia=inertia, gravity=d.gravity_on_intruder, locks=locks
     )
-    if d.motion == "velocity":
-        ex, ey, _, _ = motion_axes(cfg)
-        return motion_with(), (d.speed * ex, d.speed * ey)
-    if d.motion == "force":
-        return motion_with(force=(float(d.force[0]), float(d.force[1]))), (0.0, 0.0)
-    if d.motion == "spring":
-        if d.spring_k is None:
-            raise ValueError("drag.spring_k is required for drag.motion = 'spring' (N/m, > 0)")
-        return motion_with(spring_k=d.spring_k, anchor_velocity=(d.speed, 0.0)), (0.0, 0.0)
-    launch = tuple(float(v) for v in d.launch_velocity)
-    return motion_with(), (launch[0], launch[1])
+    return spec.build(cfg, base)
+
+
+@register_mode(
+    "velocity",
+    km.MODE_VELOCITY,
+    DOFS,
+    "prescribed velocity drag.speed along drag.direction and spin drag.spin (lock 'x,y' "
+    "frees the rotation)",
+    prescribed=True,
+)
+def _velocity(cfg: RunConfig, base: Motion) -> tuple[Motion, Velocity]:
+    ex, ey, _, _ = motion_axes(cfg)
+    return base, (cfg.drag.speed * ex, cfg.drag.speed * ey)
+
+
+@register_mode(
+    "force", km.MODE_FORCE, ("y", "rotation"), "constant applied force drag.force",
+    duration_factor=2.0,
+)  # fmt: skip
+def _force(cfg: RunConfig, base: Motion) -> tuple[Motion, Velocity]:
+    fx, fy = cfg.drag.force
+    return replace(base, force=(float(fx), float(fy))), (0.0, 0.0)
+
+
+@register_mode(
+    "spring",
+    km.MODE_SPRING,
+    ("y", "rotation"),
+    "spring drag.spring_k whose far end moves at drag.speed along +x (zero rest length, "
+    "starting unstretched at the reference point)",
+)
+def _spring(cfg: RunConfig, base: Motion) -> tuple[Motion, Velocity]:
+    if cfg.drag.spring_k is None:
+        raise ValueError("drag.spring_k is required for drag.motion = 'spring' (N/m, > 0)")
+    motion = replace(base, spring_k=cfg.drag.spring_k, anchor_velocity=(cfg.drag.speed, 0.0))
+    return motion, (0.0, 0.0)
+
+
+@register_mode(
+    "free", km.MODE_FREE, (), "launched at drag.launch_velocity; then only gravity and the "
+    "grains act", duration_factor=2.0,
+)  # fmt: skip
+def _free(cfg: RunConfig, base: Motion) -> tuple[Motion, Velocity]:
+    vx, vy = cfg.drag.launch_velocity
+    return base, (float(vx), float(vy))
 
 
 def lowest_point(outline: Outline, x: float, y: float, angle: float) -> float:
@@ -232,9 +332,10 @@ def run_steps(cfg: RunConfig, dt: float) -> int:
     intruder reaches the end of the travel window, see the experiment).
     """
     d = cfg.drag
-    if d.motion == "velocity":
+    spec = get_mode(d.motion)
+    if spec.prescribed:
         return int(math.ceil(cfg.resolved_travel() / (d.speed * dt)))
     if d.duration is None:
-        factor = MODES[d.motion].duration_factor
+        factor = spec.duration_factor
         return int(math.ceil(factor * cfg.resolved_travel() / (d.speed * dt)))
     return int(math.ceil(d.duration / dt))
