@@ -114,6 +114,12 @@ def register_mode(
     return decorate
 
 
+def unregister_mode(name: str) -> ModeSpec:
+    """Remove the mode ``name`` from the registry (for tests and notebooks); returns it."""
+    get_mode(name)
+    return MODES.pop(name)
+
+
 def get_mode(name: str) -> ModeSpec:
     """The entry of mode ``name``; ValueError naming ``drag.motion`` and the allowed modes."""
     spec = MODES.get(name)
