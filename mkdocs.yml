@@ -77,6 +77,8 @@ nav:
       - A small sweep, fits and figures: tutorials/02_small_sweep.py
       - Reading and combining results with xarray: tutorials/03_xarray.py
       - A custom intruder outline: tutorials/04_custom_outline.py
+      - "Extending: a new shape and a new motion mode": tutorials/05_extending.py
+  - "Extending: shapes and motion modes": extending.md
   - Time step: timestep.md
   - Resistive force theory: rft.md
   - Dynamics: dynamics.md
