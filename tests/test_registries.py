@@ -179,3 +179,64 @@ def test_a_run_with_a_registered_shape_and_mode(registered: None, cache: Path) -
     assert x[-1] > x[0]  # the spring pulled it along +x
     assert np.ptp(y) > 0.0  # y is free: the grains moved it
     assert np.all(ds["angle"].values == 0.0)  # the rotation stays locked
+
+
+EXTENSION = """
+from dataclasses import replace
+
+from graindrag.intruder import Outline, segment
+from graindrag.kernels.motion import MODE_FORCE
+from graindrag.motion import register_mode
+from graindrag.shapes import register_shape
+
+
+@register_shape("ext_square", "square of side d")
+def ext_square(diameter: float) -> Outline:
+    h = 0.5 * diameter
+    c = [(h, -h), (h, h), (-h, h), (-h, -h)]
+    return Outline.from_pieces([segment(c[k], c[(k + 1) % 4]) for k in range(4)])
+
+
+@register_mode("ext_push", MODE_FORCE, ("y", "rotation"), "drag.force doubled")
+def ext_push(cfg, base):
+    return replace(base, force=(2 * cfg.drag.force[0], 2 * cfg.drag.force[1])), (0.0, 0.0)
+"""
+
+
+def test_installed_extensions_register_on_first_lookup(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Entry points of group graindrag.extensions name modules that register entries: they
+    are imported once, at the first lookup of a name; a broken one only warns."""
+    import importlib.metadata as md
+
+    (tmp_path / "graindrag_test_extension.py").write_text(EXTENSION)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    found = [
+        md.EntryPoint("good", "graindrag_test_extension", shapes.EXTENSIONS_GROUP),
+        md.EntryPoint("broken", "graindrag_no_such_module", shapes.EXTENSIONS_GROUP),
+    ]
+    groups: list[str] = []
+
+    def entry_points(*, group: str) -> list[md.EntryPoint]:
+        groups.append(group)
+        return found
+
+    monkeypatch.setattr(md, "entry_points", entry_points)
+    monkeypatch.setattr(shapes, "_extensions_loaded", False)
+    try:
+        with pytest.warns(RuntimeWarning, match="'broken'.*failed to load"):
+            cfg = RunConfig.model_validate(
+                {"intruder": {"shape": "ext_square"}, "drag": {"motion": "ext_push", "force": 0.1}}
+            )
+        assert groups == ["graindrag.extensions"]  # loaded once
+        assert outline_from_config(cfg).area == pytest.approx(0.0254**2, rel=1e-12)
+        m, _ = motion_from_config(cfg, outline_from_config(cfg))
+        assert m.force == (0.2, 0.0) and "ext_push" in motion.mode_names_text()
+        assert groups == ["graindrag.extensions"]
+    finally:
+        for name in ("ext_square",):
+            if name in shape_names():
+                shapes.unregister_shape(name)
+        if "ext_push" in MODES:
+            motion.unregister_mode("ext_push")

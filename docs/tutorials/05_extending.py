@@ -117,8 +117,8 @@ except ValidationError as exc:
 # %% [markdown]
 # ## A tiny run with both
 #
-# The rounded square, pushed down with 0.5 N on top of its weight, starts 1.5 cm below the
-# surface of a 400-grain bed and sinks for 50 ms. In a responding mode `drag.speed` is the
+# The rounded square, pushed down with 0.2 N on top of its weight, starts 1.5 cm below the
+# surface of a 400-grain bed, about 6 cm deep, and sinks for 40 ms. In a responding mode `drag.speed` is the
 # expected speed, which sets the time step and the sampling; `drag.duration` is the run time.
 # Then the same square is dragged at 1 m/s for comparison, in the built-in velocity mode.
 
@@ -145,13 +145,13 @@ sunk = graindrag.run(
     speed="0.2 m/s",
     out=work / "sink.nc",
     **common,
-    **{"drag.force": "0 N, -0.5 N", "drag.duration": "50 ms"},
+    **{"drag.force": "0 N, -0.2 N", "drag.duration": "40 ms"},
 )
 dragged = graindrag.run(motion="velocity", speed="1 m/s", out=work / "drag.nc", **common)
 
 ds = sunk.dataset
-y = ds["y_intruder"].values
-print(f"sink: moved {100 * (y[0] - y[-1]):.2f} cm down in {1000 * float(ds['time'][-1]):.0f} ms")
+y, t = ds["y_intruder"].values, 1000 * ds["time"].values
+print(f"sink: {100 * (y[0] - y[-1]):.2f} cm down from t = {t[0]:.0f} ms to {t[-1]:.0f} ms")
 print(f"      x stays at {100 * float(ds['x_intruder'][0]):.2f} cm (locked)")
 s = dragged.summary
 print(f"drag: {s['drag_mean']:.3f} ± {s['drag_sem']:.3f} N, lift {s['lift_mean']:+.3f} N")
@@ -170,5 +170,7 @@ plot_snapshot(sunk.dataset)
 
 # %% [markdown]
 # Outside a notebook, put each entry in a module and import it before the config is built,
-# for instance at the top of a study script. A name that is not registered is refused with
-# the list of those that are.
+# for instance at the top of a script; an installed package names that module as an entry
+# point of the group `graindrag.extensions`, and the command line and every process then
+# find its entries by themselves ([Extending](../../extending/)). A name that is not
+# registered is refused with the list of those that are.

@@ -157,9 +157,9 @@ def _shape_names() -> tuple[str, ...]:
 
 
 def _mode_names() -> tuple[str, ...]:
-    from .motion import MODES
+    from .motion import mode_names
 
-    return tuple(MODES)
+    return mode_names()
 
 
 #: An intruder shape: a name in the registry :mod:`graindrag.shapes`.

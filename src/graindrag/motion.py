@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .kernels import motion as km
+from .shapes import load_extensions
 
 if TYPE_CHECKING:
     from .config import RunConfig
@@ -120,12 +121,21 @@ def unregister_mode(name: str) -> ModeSpec:
     return MODES.pop(name)
 
 
+def mode_names() -> tuple[str, ...]:
+    """The names of every registered mode, built-in ones first (installed extensions loaded,
+    see :func:`graindrag.shapes.load_extensions`)."""
+    load_extensions()
+    return tuple(MODES)
+
+
 def get_mode(name: str) -> ModeSpec:
     """The entry of mode ``name``; ValueError naming ``drag.motion`` and the allowed modes."""
+    if name not in MODES:
+        load_extensions()
     spec = MODES.get(name)
     if spec is None:
         raise ValueError(
-            f"drag.motion must be one of {', '.join(MODES)}, got {name!r} (new modes: "
+            f"drag.motion must be one of {', '.join(mode_names())}, got {name!r} (new modes: "
             "graindrag.motion.register_mode)"
         )
     return spec
@@ -133,14 +143,15 @@ def get_mode(name: str) -> ModeSpec:
 
 def mode_names_text() -> str:
     """The registered modes for help texts: ``velocity (default), force, spring or free``."""
-    names = [f"{n} (default)" if n == "velocity" else n for n in MODES]
+    names = [f"{n} (default)" if n == "velocity" else n for n in mode_names()]
     return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
 
 
 def mode_table() -> str:
     """The registry as a Markdown table: mode, dofs locked by default, description."""
     rows = ["| mode | locked by default | description |", "|---|---|---|"]
-    for name, spec in MODES.items():
+    for name in mode_names():
+        spec = MODES[name]
         locks = ", ".join(spec.default_locks) or "none"
         rows.append(f"| `{name}` | {locks} | {spec.description} |")
     return "\n".join(rows)

@@ -14,6 +14,10 @@ the CLI help and the docs tables all read this table, so adding a shape is one
     def triangle(diameter: float) -> Outline:
         ...
 
+An installed package makes its entries available everywhere (the CLI, study workers in other
+processes) by naming the module that registers them as an entry point of the group
+``graindrag.extensions``; :func:`load_extensions` imports those on the first lookup.
+
 The built-in entries, at the end of this module, name their builders in
 :mod:`graindrag.intruder` as ``"module:function"``, imported on first use: this module loads
 no Numba code, so :mod:`graindrag.config` validates against it at no cost.
@@ -22,7 +26,9 @@ no Numba code, so :mod:`graindrag.config` validates against it at no cost.
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import inspect
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -35,6 +41,27 @@ if TYPE_CHECKING:
 F = TypeVar("F", bound=Callable[..., "Outline"])
 
 _REGISTRY: dict[str, ShapeSpec] = {}
+#: Entry-point group of installed extensions: each names a module that registers entries.
+EXTENSIONS_GROUP = "graindrag.extensions"
+_extensions_loaded = False
+
+
+def load_extensions() -> None:
+    """Import every installed extension module (entry points of :data:`EXTENSIONS_GROUP`),
+    once per process; one that fails to import is skipped with a warning."""
+    global _extensions_loaded
+    if _extensions_loaded:
+        return
+    _extensions_loaded = True
+    for entry in importlib.metadata.entry_points(group=EXTENSIONS_GROUP):
+        try:
+            entry.load()
+        except Exception as exc:  # a broken extension must not break graindrag itself
+            warnings.warn(
+                f"graindrag extension {entry.name!r} ({entry.value}) failed to load: {exc!r}",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
 
 @dataclass(frozen=True)
@@ -127,12 +154,13 @@ def unregister_shape(name: str) -> ShapeSpec:
 
 def shape_specs() -> Mapping[str, ShapeSpec]:
     """Every registered shape, in registration order (read-only view)."""
+    load_extensions()
     return MappingProxyType(_REGISTRY)
 
 
 def shape_names() -> tuple[str, ...]:
     """The names of every registered shape, built-in ones first."""
-    return tuple(_REGISTRY)
+    return tuple(shape_specs())
 
 
 def shape_names_text() -> str:
@@ -142,6 +170,8 @@ def shape_names_text() -> str:
 
 def get_shape(name: str, option: str = "shape") -> ShapeSpec:
     """The entry of shape ``name``; ValueError naming ``option`` and the allowed names."""
+    if name not in _REGISTRY:
+        load_extensions()
     spec = _REGISTRY.get(name)
     if spec is None:
         raise ValueError(
@@ -181,7 +211,7 @@ def make_outline(shape: str, **params: object) -> Outline:
 def shape_table() -> str:
     """The registry as a Markdown table: shape, ``intruder.*`` options read, description."""
     rows = ["| shape | reads `intruder.*` | description |", "|---|---|---|"]
-    for spec in _REGISTRY.values():
+    for spec in shape_specs().values():
         reads = ", ".join(f"`{p}`" for p in spec.params)
         rows.append(f"| `{spec.name}` | {reads} | {spec.description} |")
     return "\n".join(rows)
