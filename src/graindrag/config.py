@@ -366,7 +366,7 @@ class Drag(Section):
     )
     gravity_on_intruder: bool = True
     lock: Annotated[list[Dof] | None, BeforeValidator(_lock_list)] = Field(
-        None, description="locked dofs; default: y,rotation (force, spring), none (free)"
+        None, description="locked dofs; default: the mode's own (graindrag.motion.mode_table)"
     )
     intruder_density: Density = Field(7850.0, gt=0.0, le=1e5, description="default steel")
     intruder_thickness: Length | None = Field(
