@@ -408,15 +408,21 @@ class RunConfig(Section):
 
     @model_validator(mode="after")
     def _geometry(self) -> RunConfig:
+        """What every protocol needs: a direction only for a prescribed velocity, and an
+        explicit ``drag.start_x`` inside the box. The drag path's own checks (travel,
+        snapshots, transient) are :meth:`check_drag_path`, which the drag protocol calls."""
         if self.drag.direction != 0.0 and self.drag.motion != "velocity":
             raise ValueError(
                 f"drag.direction={self.drag.direction:g} rad applies to drag.motion='velocity' "
                 f"only (the prescribed velocity's direction), got drag.motion="
                 f"{self.drag.motion!r}: leave drag.direction at 0"
             )
+        if self.drag.start_x is not None:
+            self._check_start(self.drag.start_x)
+        return self
+
+    def _check_start(self, start: float) -> None:
         width = self.container.width
-        start = self.resolved_start_x()
-        travel = self.resolved_travel()
         half = 0.5 * self.intruder.extent
         if start - half <= 0.0:
             raise ValueError(
@@ -429,6 +435,17 @@ class RunConfig(Section):
                 f"< {width - half:g} m for container.width={width:g} m and intruder.diameter="
                 f"{2 * half:g} m"
             )
+
+    def check_drag_path(self) -> None:
+        """Refuse a drag path that leaves the box or the travel (ValueError naming the
+        parameter and its allowed range): the start and the travel within the walls, the
+        snapshot spacing and the transient within the travel. A drag run calls it before any
+        simulation; other protocols (an impact never travels) do not."""
+        width = self.container.width
+        start = self.resolved_start_x()
+        travel = self.resolved_travel()
+        half = 0.5 * self.intruder.extent
+        self._check_start(start)
         step = travel * math.cos(self.drag.direction)  # == travel for direction 0
         auto = " (1.5 x intruder.diameter)" if self.drag.start_x is None else ""
         default = " (270 x the smaller grains.diameters)" if self.drag.travel is None else ""
@@ -466,7 +483,6 @@ class RunConfig(Section):
                 f"measure.transient={self.resolved_transient():g} m must be < the travel "
                 f"{travel:g} m"
             )
-        return self
 
 
 def validation_message(exc: ValidationError) -> str:

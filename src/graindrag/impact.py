@@ -10,40 +10,55 @@ when, after the first contact, the body has moved slower than ``drag.stop_speed`
 turned slower than ``stop_speed / bounding radius``) for ``REST_TIME``, or after
 ``drag.duration`` (default 1 s). Penetration is measured from the bed's free surface
 (:func:`graindrag.bed.free_surface_height`) to the body's lowest point.
+
+The drag path's parameters (``drag.travel``, ``drag.speed``, ``measure.snapshot_every``,
+``measure.transient``) play no part and are not checked. Like a drag run, an impact run with
+a result file checkpoints and resumes bit for bit (:meth:`Experiment.run`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import xarray as xr
 
-from . import __version__
-from .bed import SETTLE_CHECKPOINT_WALL, free_surface_height, settled_bed
-from .config import RunConfig, flatten_for_attrs
-from .experiment import Progress, RunResult, free_measures, outline_from_config
-from .io import FORMAT_VERSION, write_result
+from .bed import free_surface_height
+from .config import RunConfig
+from .experiment.base import BedSource, Experiment, Observer, Progress
+from .experiment.loop import StopRun
+from .experiment.results import RunResult, free_measures
+from .intruder import Outline
 from .kernels.layout import A_N, X, Y
-from .measure import IntruderRecorder
+from .measure import IntruderRecorder, Recorder
 from .motion import lowest_point, motion_from_config
-from .simulation import Simulation, auto_dt, check_dt
+from .simulation import Simulation
+from .state import GrainState
 
 REST_TIME = 0.01  # s the body must stay below the stop speed
 DEFAULT_DURATION = 1.0  # s
 DEFAULT_SAMPLE = 1e-4  # s between samples
 
+#: the impact summary's keys, in its order
+IMPACT_SUMMARY_KEYS = (
+    "motion", "shape", "penetration", "impact_speed", "stop_time", "height", "speed",
+    "launch_speed", "x_intruder", "y_intruder", "angle", "omega", "final_speed",
+    "torque_mean", "intruder_mass", "intruder_inertia", "surface_height", "start_y",
+    "at_rest", "time", "grains", "steps", "dt", "seed", "threads", "bed_from_cache",
+    "output", "wall_s", "drag_wall_s",
+)  # fmt: skip
 
-class _AtRest(Exception):
+
+class _AtRest(StopRun):
     """The dropped body came to rest (or ran out of time)."""
 
 
 class _RestWatch:
-    """Observer raising :class:`_AtRest` once the body rests for ``REST_TIME`` after contact."""
+    """Watcher raising :class:`_AtRest` once the body rests for ``REST_TIME`` after contact."""
 
     def __init__(
         self, recorder: IntruderRecorder, stop_speed: float, reach: float, t_end: float
@@ -70,9 +85,26 @@ class _RestWatch:
         if sim.time >= self.t_end:
             raise _AtRest
 
+    def state_dict(self) -> dict[str, Any]:
+        return {"touched": self.touched, "rest_since": self.rest_since}
 
-class ImpactExperiment:
-    """Drop ``cfg.intruder`` onto the settled bed of ``cfg`` from ``height`` at ``speed``."""
+    def load_state(self, state: dict[str, Any]) -> None:
+        self.touched = bool(state["touched"])
+        rest = state["rest_since"]
+        self.rest_since = None if rest is None else float(rest)
+
+
+class ImpactExperiment(Experiment):
+    """Drop ``cfg.intruder`` onto the settled bed of ``cfg`` from ``height`` at ``speed``.
+
+    ``observers``, ``bed`` and ``outline``: as for :class:`~graindrag.DragExperiment`.
+    """
+
+    name = "impact"
+    title = "graindrag impact run"
+    output_attr = False
+    summary_keys = IMPACT_SUMMARY_KEYS
+    summary_booleans = ("bed_from_cache", "at_rest")
 
     def __init__(
         self,
@@ -83,6 +115,9 @@ class ImpactExperiment:
         cache: str | os.PathLike | None = None,
         use_cache: bool = True,
         progress: Progress | None = None,
+        observers: Sequence[Recorder] = (),
+        bed: BedSource | None = None,
+        outline: Outline | None = None,
     ) -> None:
         if not (math.isfinite(height) and height >= 0.0):
             raise ValueError(f"impact height must be >= 0 m, got {height}")
@@ -90,25 +125,27 @@ class ImpactExperiment:
             raise ValueError(f"impact speed must be in [0, 100] m/s, got {speed}")
         if cfg.drag.motion != "free":
             cfg = cfg.model_copy(update={"drag": cfg.drag.model_copy(update={"motion": "free"})})
-        self.cfg = cfg
         self.height = float(height)
         self.speed = float(speed)
         self.v_impact = math.sqrt(speed * speed + 2.0 * cfg.container.gravity * height)
         if not self.v_impact > 0.0:
             raise ValueError("give a drop height > 0 m or an impact speed > 0 m/s")
-        self.cache = cache
-        self.use_cache = use_cache
-        self.progress = progress
-        self.outline = outline_from_config(cfg)
-        self.dt_speed = cfg.numerics.dt_speed or max(2.0 * self.v_impact, 1.0)
-        m_small = min(cfg.grains.masses)
-        if cfg.numerics.dt == "auto":
-            self.dt = auto_dt(m_small, cfg.contact.kappa, self.dt_speed, cfg.numerics.dt_fraction)
-        else:
-            self.dt = float(cfg.numerics.dt)
-            check_dt(self.dt, m_small, cfg.contact.kappa, self.dt_speed)
+        super().__init__(
+            cfg, cache=cache, use_cache=use_cache, progress=progress, observers=observers,
+            bed=bed, outline=outline,
+        )  # fmt: skip
 
-    def _start(self, state) -> tuple[float, float]:
+    def step_speed(self) -> float:
+        return self.cfg.numerics.dt_speed or max(2.0 * self.v_impact, 1.0)
+
+    def protocol_params(self) -> dict[str, Any]:
+        return {"name": self.name, "height": self.height, "speed": self.speed}
+
+    def duration(self) -> float:
+        """The longest the body is followed: ``drag.duration``, default 1 s."""
+        return self.cfg.drag.duration if self.cfg.drag.duration is not None else DEFAULT_DURATION
+
+    def _start(self, state: GrainState) -> tuple[float, float]:
         """Reference point with the lowest point half a small grain above the grains below."""
         cfg = self.cfg
         x0 = cfg.drag.start_x if cfg.drag.start_x is not None else 0.5 * cfg.container.width
@@ -118,58 +155,56 @@ class ImpactExperiment:
         low = lowest_point(self.outline, 0.0, 0.0, 0.0)
         return x0, top + 0.5 * cfg.grains.d_small - low
 
-    def run(self, out: str | os.PathLike | None = None) -> RunResult:
-        """Settle (or load) the bed, drop the body, follow it to rest; write ``out`` if given."""
+    def start(self, settle_wall: float | None) -> tuple[Simulation, dict[str, Any]]:
+        """Settle (or load) the bed and place the body above it, falling."""
         cfg = self.cfg
-        wall0 = time.perf_counter()
-        bed = settled_bed(
-            cfg, cache=self.cache, use_cache=self.use_cache, progress=self.progress,
-            checkpoint_wall=SETTLE_CHECKPOINT_WALL,
-        )  # fmt: skip
+        bed = self.settled(settle_wall)
         state = bed.state.copy()
         surface = free_surface_height(state, cfg.container.width, cfg.bed.surface_column)
         x0, y0 = self._start(state)
         motion, launch = motion_from_config(cfg, self.outline)
-        sim = Simulation(
-            state, dt=self.dt, contact=cfg.contact, gravity=cfg.container.gravity,
-            width=cfg.container.width, intruder=self.outline, intruder_position=(x0, y0),
-            intruder_velocity=(launch[0], -self.v_impact), intruder_spin=cfg.drag.spin,
-            motion=motion, numerics=cfg.numerics, profile_bins=cfg.measure.profile_bins,
-            dt_speed=self.dt_speed,
+        sim = self._simulation(
+            state, (x0, y0), intruder_velocity=(launch[0], -self.v_impact),
+            intruder_spin=cfg.drag.spin, motion=motion,
         )  # fmt: skip
         every = max(int(round((cfg.measure.sample_interval or DEFAULT_SAMPLE) / self.dt)), 1)
-        recorder = IntruderRecorder(self.outline.face_names, cfg.measure.profile_bins, 0.0, x0, y0)
-        duration = cfg.drag.duration if cfg.drag.duration is not None else DEFAULT_DURATION
-        sim.attach(recorder, every)
-        sim.attach(
-            _RestWatch(recorder, cfg.drag.stop_speed, self.outline.bounding_radius, duration), every
-        )
-        if self.progress is not None:
-            progress = self.progress
-            sim.attach(lambda s: progress(s.time, duration, "impact"), every * 50)
-        wall_run = time.perf_counter()
-        with contextlib.suppress(_AtRest):
-            sim.run(int(math.ceil(duration / self.dt)) + every)
-        wall_run = time.perf_counter() - wall_run
-        sim.detach_all()
-        ds = recorder.dataset()
-        pts = self.outline.boundary_points(200)
-        ds["intruder_outline_x"] = ("outline_point", pts[:, 0], {"units": "m"})
-        ds["intruder_outline_y"] = ("outline_point", pts[:, 1], {"units": "m"})
-        summary = self._summary(ds, sim, surface, (x0, y0), bed.from_cache)
-        summary["wall_s"] = float(time.perf_counter() - wall0)
-        summary["drag_wall_s"] = float(wall_run)
-        ds.attrs.update(self._attrs(summary))
-        if out is not None:
-            path = write_result(ds, out)
-            summary["output"] = str(path)
-            return RunResult(dataset=ds, summary=summary, path=path)
-        return RunResult(dataset=ds, summary=summary)
+        plan = {
+            "start_step": sim.step,
+            "steps": int(math.ceil(self.duration() / self.dt)) + every,
+            "every": every,
+            "x_start": x0,
+            "y_start": y0,
+            "surface": surface,
+            "bed_from_cache": bed.from_cache,
+        }
+        return sim, plan
 
-    def _summary(self, ds, sim: Simulation, surface: float, start, from_cache) -> dict[str, Any]:
+    def builtin_recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
+        cfg = self.cfg
+        forces = IntruderRecorder(
+            self.outline.face_names, cfg.measure.profile_bins, 0.0, plan["x_start"],
+            plan["y_start"],
+        )  # fmt: skip
+        return {"forces": forces}
+
+    def watchers(self, plan: dict[str, Any], recorders: dict[str, Recorder]) -> dict[str, Any]:
+        forces = recorders["forces"]
+        assert isinstance(forces, IntruderRecorder)
+        reach = self.outline.bounding_radius
+        return {"rest": _RestWatch(forces, self.cfg.drag.stop_speed, reach, self.duration())}
+
+    def report(self, plan: dict[str, Any]) -> tuple[Observer, int] | None:
+        if self.progress is None:
+            return None
+        progress, duration = self.progress, self.duration()
+        return (lambda s: progress(s.time, duration, "impact")), plan["every"] * 50
+
+    def summarise(
+        self, ds: xr.Dataset, sim: Simulation, plan: dict[str, Any], spent: dict[str, float]
+    ) -> dict[str, Any]:
         cfg = self.cfg
         out: dict[str, Any] = {"motion": "free", "shape": cfg.intruder.shape}
-        out.update(free_measures(ds, self.outline, surface, cfg.drag.stop_speed))
+        out.update(free_measures(ds, self.outline, plan["surface"], cfg.drag.stop_speed))
         vx, vy, omega = sim.intruder_velocity
         x, y = sim.intruder_position
         mask = ds["contacts"].values > 0
@@ -186,33 +221,21 @@ class ImpactExperiment:
             torque_mean=float(torque.mean()) if torque.size else math.nan,
             intruder_mass=float(sim.motion.mass),
             intruder_inertia=float(sim.motion.inertia),
-            surface_height=float(surface),
-            start_y=float(start[1]),
-            at_rest=bool(sim.time < (cfg.drag.duration or DEFAULT_DURATION)),
+            surface_height=float(plan["surface"]),
+            start_y=float(plan["y_start"]),
+            at_rest=bool(sim.time < self.duration()),
             time=float(sim.time),
             grains=int(sim.state.n),
             steps=int(sim.step),
             dt=float(self.dt),
             seed=cfg.bed.seed,
             threads=int(sim.threads),
-            bed_from_cache=bool(from_cache),
+            bed_from_cache=bool(plan["bed_from_cache"]),
             output=None,
+            wall_s=float(spent["wall"]),
+            drag_wall_s=float(spent["wall_drag"]),
         )
         return out
-
-    def _attrs(self, summary: dict[str, Any]) -> dict[str, Any]:
-        attrs: dict[str, Any] = {
-            "title": "graindrag impact run",
-            "Conventions": "CF-1.10",
-            "graindrag_version": __version__,
-            "format_version": FORMAT_VERSION,
-        }
-        for key, value in summary.items():
-            if value is None:
-                continue
-            attrs[key] = int(value) if isinstance(value, bool) else value
-        attrs.update({f"config.{k}": v for k, v in flatten_for_attrs(self.cfg).items()})
-        return attrs
 
 
 def impact(
@@ -223,7 +246,21 @@ def impact(
     out: str | os.PathLike | None = None,
     cache: str | os.PathLike | None = None,
     progress: Progress | None = None,
+    resume: bool = False,
+    checkpoint_every: int | None = None,
+    checkpoint_wall: float | None = 600.0,
 ) -> RunResult:
-    """Drop ``cfg.intruder`` onto ``cfg``'s bed: ``impact(cfg, speed=1.0)`` (see module doc)."""
+    """Drop ``cfg.intruder`` onto ``cfg``'s bed: ``impact(cfg, speed=1.0)`` (see module doc).
+
+    ``resume``, ``checkpoint_every`` and ``checkpoint_wall``: as for ``graindrag.run`` (see
+    :meth:`graindrag.experiment.base.Experiment.run`): with ``out``, checkpoints go to
+    ``out.ckpt``, and ``resume=True`` continues from one bit for bit, or returns the finished
+    result if ``out`` is complete.
+    """
     exp = ImpactExperiment(cfg, height=height, speed=speed, cache=cache, progress=progress)
-    return exp.run(Path(out) if out is not None else None)
+    return exp.run(
+        Path(out) if out is not None else None,
+        resume=resume,
+        checkpoint_every=checkpoint_every,
+        checkpoint_wall=checkpoint_wall,
+    )

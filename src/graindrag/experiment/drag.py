@@ -1,0 +1,255 @@
+"""The drag protocol: an intruder carried (or pushed) along a straight path through the bed.
+
+The intruder starts at ``x = drag.start_x`` (default 1.5 d_I from the wall it leaves) and
+``y = surface - depth`` (see :mod:`graindrag.bed` for the surface and the insertion
+procedure), then moves at the constant speed ``drag.speed`` in the direction
+``drag.direction`` (default +x), without rotating, for ``drag.travel`` (default
+270 d_small). Drag is the force component opposite to the velocity, lift the component along
+the velocity turned by +90 deg (for the default +x motion: the vertical force, up > 0); see
+:func:`~graindrag.motion.motion_axes`. Time averages exclude the first ``measure.transient``
+of travel and carry a standard error from block averaging (``measure.block_count`` blocks).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..bed import (
+    SETTLE_CHECKPOINT_WALL,
+    BedError,
+    SettledBed,
+    carve,
+    check_depth,
+    free_surface_height,
+    surface_upper_bound,
+)
+from ..config import RunConfig
+from ..intruder import Outline
+from ..measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+from ..motion import motion_from_config
+from ..physics import froude, hertz_contact_time
+from ..simulation import Simulation
+from .base import BedSource, Experiment, Observer, Progress
+from .loop import StopRun
+from .planning import check_path_depth, drag_plan, dt_speed, snapshot_samples
+from .results import (
+    SUMMARY_SERIES,
+    _list_rebuilds,
+    free_measures,
+    mean_sem,
+    project_forces,
+)
+
+
+class _TravelDone(StopRun):
+    """The intruder of a force, spring or free run reached the end of its allowed travel."""
+
+
+class _TravelLimit:
+    """Watcher ending a responding intruder's run before it leaves the travel window."""
+
+    def __init__(self, cfg: RunConfig) -> None:
+        half = 0.5 * cfg.intruder.diameter
+        self.x_min = half
+        self.x_max = cfg.resolved_start_x() + cfg.resolved_travel()
+
+    def __call__(self, sim: Simulation) -> None:
+        x = sim.intruder_position[0]
+        if not self.x_min < x < self.x_max:
+            raise _TravelDone
+
+
+class DragExperiment(Experiment):
+    """A drag run described by a :class:`RunConfig`; ``run()`` executes it.
+
+    ``observers``: your own recorders (see :mod:`graindrag.measure.protocol`), called every
+    sample after the built-in ones; their variables go into the result. ``bed``: a
+    :class:`~graindrag.bed.SettledBed` (e.g. from :func:`~graindrag.bed.bed_from_arrays`) or
+    the path of one written by :func:`~graindrag.bed.save_bed`, used instead of generating
+    and settling ``cfg.bed`` (``bed.insertion`` must then be ``carve``). ``outline``: an
+    :class:`~graindrag.intruder.Outline` used instead of ``cfg.intruder``'s shape
+    (``intruder.diameter`` stays the reference length: default start_x, transient, Froude).
+    """
+
+    name = "drag"
+    title = "graindrag drag run"
+    source = "graindrag 2D soft-sphere DEM (Potiguar & Ding, PRE 88, 012204 (2013))"
+
+    def __init__(
+        self,
+        cfg: RunConfig,
+        *,
+        cache: str | os.PathLike[str] | None = None,
+        use_cache: bool = True,
+        progress: Progress | None = None,
+        observers: Sequence[Recorder] = (),
+        bed: BedSource | None = None,
+        outline: Outline | None = None,
+    ) -> None:
+        if bed is not None and cfg.bed.insertion != "carve":
+            raise BedError(
+                "a given bed needs bed.insertion='carve' (settle_with settles a new bed "
+                f"around the intruder), got {cfg.bed.insertion!r}"
+            )
+        super().__init__(
+            cfg, cache=cache, use_cache=use_cache, progress=progress, observers=observers,
+            bed=bed, outline=outline,
+        )  # fmt: skip
+        if self.bed is not None:
+            check_depth(cfg, self.outline, self.bed.surface_height)
+            check_path_depth(cfg, self.outline, self.bed.surface_height)
+        else:
+            check_depth(cfg, self.outline, surface_upper_bound(cfg), bound=True)  # before settling
+            check_path_depth(cfg, self.outline, surface_upper_bound(cfg))
+
+    @classmethod
+    def check_config(cls, cfg: RunConfig) -> None:
+        """The drag path's own checks: travel within the walls, snapshot spacing and
+        transient within the travel (:meth:`RunConfig.check_drag_path`)."""
+        cfg.check_drag_path()
+
+    def step_speed(self) -> float:
+        return dt_speed(self.cfg)
+
+    # ------------------------------------------------------------------ phases
+    def prepare(
+        self, settle_checkpoint_wall: float | None = SETTLE_CHECKPOINT_WALL
+    ) -> tuple[Simulation, SettledBed, float]:
+        """Settled bed with the intruder in place and relaxed; returns (sim, bed, surface).
+
+        Settling a new bed checkpoints into the bed cache every ``settle_checkpoint_wall``
+        seconds (see :func:`graindrag.bed.settled_bed`).
+        """
+        cfg = self.cfg
+        x0 = cfg.resolved_start_x()
+        base = self.settled(settle_checkpoint_wall)
+        if cfg.bed.insertion == "carve":
+            iy = check_depth(cfg, self.outline, base.surface_height)
+            check_path_depth(cfg, self.outline, base.surface_height)
+            state = carve(base.state, self.outline, x0, iy)
+            bed = base
+        else:
+            lift = self.outline.area / cfg.container.width
+            iy = check_depth(cfg, self.outline, base.surface_height + lift)
+            bed = self.settled(settle_checkpoint_wall, intruder=(self.outline, x0, iy))
+            state = bed.state.copy()
+        sim = self._simulation(state, (x0, iy))
+        if cfg.bed.insertion == "carve" and cfg.bed.relax_time > 0:
+            sim.run(int(math.ceil(cfg.bed.relax_time / self.dt)))
+        surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
+        return sim, bed, surface
+
+    def plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
+        """Step counts and schedules of the drag phase, fixed when it starts."""
+        return drag_plan(self.cfg, self.dt, sim, surface, bed.from_cache)
+
+    def _snapshot_samples(self, samples: int, every: int) -> list[int]:
+        """See :func:`~graindrag.experiment.planning.snapshot_samples`."""
+        return snapshot_samples(self.cfg, self.dt, samples, every)
+
+    def start(self, settle_wall: float | None) -> tuple[Simulation, dict[str, Any]]:
+        cfg = self.cfg
+        sim, bed, surface = self.prepare(settle_wall)
+        sim.take_intruder_sums()  # discard what the relaxation accumulated
+        motion, velocity = motion_from_config(cfg, self.outline)
+        sim.set_motion(motion, velocity, cfg.drag.spin)
+        return sim, self.plan(sim, bed, surface)
+
+    def builtin_recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
+        """Forces and profiles, flow fields (after the transient), snapshots."""
+        cfg = self.cfg
+        t0 = plan["t0"]
+        transient_time = cfg.resolved_transient() / cfg.drag.speed
+        return {
+            "forces": IntruderRecorder(
+                self.outline.face_names, cfg.measure.profile_bins, t0, plan["x_start"], plan["iy"]
+            ),
+            "flow": FlowField(
+                cfg.measure.field_window, cfg.measure.field_cell, t0 + transient_time
+            ),
+            "snaps": SnapshotRecorder(plan["snap_steps"], t0),
+        }
+
+    def watchers(self, plan: dict[str, Any], recorders: dict[str, Recorder]) -> dict[str, Any]:
+        if self.cfg.drag.motion == "velocity":
+            return {}
+        return {"travel": _TravelLimit(self.cfg)}
+
+    def report(self, plan: dict[str, Any]) -> tuple[Observer, int] | None:
+        if self.progress is None:
+            return None
+        progress = self.progress
+        every, origin, steps = plan["every"], plan["start_step"], plan["steps"]
+        interval = every * max(steps // (200 * every), 1)
+        return (lambda s: progress(s.step - origin, steps, "dragging")), interval
+
+    def derive(self, ds: xr.Dataset) -> xr.Dataset:
+        """Drag and lift along the motion, and the samples used in averages."""
+        ds = project_forces(ds, self.cfg)
+        in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
+        ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
+        return ds
+
+    # ------------------------------------------------------------------ reporting
+    def summarise(
+        self, ds: xr.Dataset, sim: Simulation, plan: dict[str, Any], spent: dict[str, float]
+    ) -> dict[str, Any]:
+        cfg = self.cfg
+        mask = ds["in_average"].values == 1
+        out: dict[str, Any] = {}
+        for name in SUMMARY_SERIES:
+            mean, sem = mean_sem(ds[name].values[mask], cfg.measure.block_count)
+            out[f"{name}_mean"] = float(mean)
+            out[f"{name}_sem"] = float(sem)
+        m_small = min(cfg.grains.masses)
+        surface, iy = plan["surface"], plan["iy"]
+        steps = sim.step - plan["start_step"]  # fewer than planned if the travel ran out
+        vx, vy, omega = sim.intruder_velocity
+        x_end, y_end = sim.intruder_position
+        out.update(
+            motion=cfg.drag.motion,
+            x_intruder=x_end,
+            y_intruder=y_end,
+            angle=sim.intruder_angle,
+            omega=omega,
+            intruder_mass=float(sim.motion.mass),
+            intruder_inertia=float(sim.motion.inertia),
+        )
+        if cfg.drag.motion == "free":
+            out.update(free_measures(ds, self.outline, surface, cfg.drag.stop_speed))
+        wall_drag = spent["wall_drag"]
+        out.update(
+            shape=cfg.intruder.shape,
+            speed=cfg.drag.speed,
+            depth=cfg.drag.depth,
+            direction=cfg.drag.direction,
+            depth_measured=float(surface - iy),
+            surface_height=float(surface),
+            intruder_y=float(iy),
+            froude=froude(cfg.drag.speed, cfg.container.gravity, cfg.intruder.diameter),
+            seed=cfg.bed.seed,
+            grains=int(sim.state.n),
+            steps=int(steps),
+            dt=float(self.dt),
+            t_c=hertz_contact_time(0.5 * m_small, cfg.contact.kappa, max(2 * cfg.drag.speed, 1)),
+            samples=int(ds.sizes["time"]),
+            samples_averaged=int(mask.sum()),
+            threads=int(sim.threads),
+            bed_from_cache=bool(plan["bed_from_cache"]),
+            wall_s=float(spent["wall"]),
+            cpu_s=float(spent["cpu"]),
+            drag_cpu_s=float(spent["cpu_drag"]),
+            drag_wall_s=float(wall_drag),
+            particle_steps_per_s=float(sim.state.n * steps / max(wall_drag, 1e-9)),
+            far_field=cfg.numerics.far_field,
+            **sim.far_field_stats(plan.get("far_field_start")),
+            **_list_rebuilds(sim, plan),
+            output=None,
+        )
+        return out
