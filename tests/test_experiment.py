@@ -6,12 +6,16 @@ import math
 
 import numpy as np
 import pytest
+import xarray as xr
 from pydantic import ValidationError
 
-from graindrag.bed import BedError
+from graindrag.bed import BedError, carve, check_depth
+from graindrag.checkpoint import checkpoint_path, load_checkpoint
 from graindrag.config import RunConfig
-from graindrag.experiment import DragExperiment, run
+from graindrag.configure import build_config
+from graindrag.experiment import DragExperiment, Experiment, run
 from graindrag.io import is_complete, read_result
+from graindrag.measure import IntruderRecorder
 
 # A 16 cm wide box with 1,600 grains settles to ~9.7 cm: room for depths of 2-5.5 cm.
 SMALL = {"grains": 1600, "width": 0.16, "travel": 0.10, "seed": 3, "threads": 1}
@@ -152,3 +156,67 @@ def test_bad_run_input(overrides, match, bed_cache) -> None:
     args = {**SMALL, "speed": 1.0, "depth": 0.03, **overrides}
     with pytest.raises((ValidationError, ValueError), match=match):
         run(**args, cache=bed_cache)
+
+
+class _Hold(Experiment):
+    """A protocol of the test's own: the intruder carved into the bed at mid-width and held
+    still for 400 steps. It implements only how it starts, records and summarises; the file,
+    checkpoints and resume come from :class:`Experiment`."""
+
+    name = "hold"
+    title = "graindrag hold run"
+
+    def step_speed(self) -> float:
+        return 1.0
+
+    def start(self, settle_wall):
+        cfg = self.cfg
+        bed = self.settled(settle_wall)
+        x0 = 0.5 * cfg.container.width
+        iy = check_depth(cfg, self.outline, bed.surface_height)
+        sim = self._simulation(carve(bed.state, self.outline, x0, iy), (x0, iy))
+        return sim, {"start_step": sim.step, "steps": 400, "every": 20, "x0": x0, "iy": iy}
+
+    def builtin_recorders(self, plan):
+        names, bins = self.outline.face_names, self.cfg.measure.profile_bins
+        return {"forces": IntruderRecorder(names, bins, 0.0, plan["x0"], plan["iy"])}
+
+    def summarise(self, ds, sim, plan, spent):
+        return {"steps": int(sim.step), "contacts_mean": float(ds["contacts"].mean())}
+
+
+class _FailAt:
+    """A stateless observer raising at its ``n``-th sample (None: never)."""
+
+    def __init__(self, n: int | None) -> None:
+        self.n, self.calls = n, 0
+
+    def __call__(self, sim) -> None:
+        self.calls += 1
+        if self.calls == self.n:
+            raise RuntimeError("stopped by the test")
+
+    def dataset(self) -> xr.Dataset:
+        return xr.Dataset()
+
+
+def test_a_new_protocol_is_a_subclass(bed_cache, tmp_path) -> None:
+    cfg = build_config({**SMALL, "depth": 0.03})
+    whole = _Hold(cfg, cache=bed_cache).run()
+    assert whole.summary["steps"] == 400 and whole.summary["contacts_mean"] > 0  # in the bed
+    assert whole.dataset.sizes["time"] == 20 and "intruder_outline_x" in whole.dataset
+    out = tmp_path / "hold.nc"
+    with pytest.raises(RuntimeError, match="stopped by the test"):
+        _Hold(cfg, cache=bed_cache, observers=[_FailAt(12)]).run(out, checkpoint_every=1)
+    assert load_checkpoint(checkpoint_path(out))["protocol"] == {"name": "hold"}
+    resumed = _Hold(cfg, cache=bed_cache, observers=[_FailAt(None)]).run(out, resume=True)
+    for name in whole.dataset.data_vars:
+        a, b = whole.dataset[name].values, resumed.dataset[name].values
+        assert np.array_equal(a, b, equal_nan=True), name
+    attrs = read_result(out).attrs
+    assert attrs["title"] == "graindrag hold run" and attrs["output"] == str(out)
+    assert attrs["steps"] == 400 and attrs["config.bed.grains"] == SMALL["grains"]
+    # the drag protocol's path checks are not this protocol's
+    with pytest.raises(ValueError, match="right wall"):
+        DragExperiment(build_config({**SMALL, "travel": 0.5}))
+    assert _Hold(build_config({**SMALL, "travel": 0.5})).dt > 0

@@ -47,8 +47,9 @@ def test_force_driven_speed_is_where_velocity_driven_drag_equals_the_force(beds)
 
 @pytest.mark.slow
 def test_penetration_grows_with_impact_speed(beds) -> None:
-    """A steel disk dropped at 0.5 and 2 m/s: deeper and longer at the higher speed, at rest."""
-    cfg = config_from_overrides(grains=1600, width=0.16, travel=0.1, seed=3, threads=1)
+    """A steel disk dropped at 0.5 and 2 m/s: deeper and longer at the higher speed, at rest.
+    The drag travel (default 81 cm, longer than the box) plays no part in a drop."""
+    cfg = config_from_overrides(grains=1600, width=0.16, seed=3, threads=1)
     slow = impact(cfg, speed=0.5, cache=beds).summary
     fast = impact(cfg, speed=2.0, cache=beds).summary
     for s, v in ((slow, 0.5), (fast, 2.0)):
@@ -60,11 +61,11 @@ def test_penetration_grows_with_impact_speed(beds) -> None:
 
 
 def test_impact_command_json(beds, tmp_path) -> None:
-    """``graindrag impact --json``: the free-run keys, and a result file."""
+    """``graindrag impact --json``: the free-run keys, and a result file (in a box shorter
+    than the default drag travel, which a drop never travels)."""
     out = tmp_path / "drop.nc"
     args = ["impact", "--speed", "1 m/s", "--grains", "1600", "--width", "16 cm", "--seed", "3"]
     args += ["--threads", "1", "--cache-dir", str(beds), "--out", str(out), "--json", "--quiet"]
-    args += ["--set", "drag.travel=0.1"]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout.strip().splitlines()[-1])
@@ -74,7 +75,7 @@ def test_impact_command_json(beds, tmp_path) -> None:
 
 
 def test_impact_refuses_no_speed() -> None:
-    cfg = config_from_overrides(grains=1600, width=0.16, travel=0.1, seed=3)
+    cfg = config_from_overrides(grains=1600, width=0.16, seed=3)
     with pytest.raises(ValueError, match="drop height > 0 m or an impact speed"):
         impact(cfg)
 

@@ -265,8 +265,9 @@ class Experiment:
         ckpt = checkpoint_path(out) if out is not None else None
         if resume and out is not None and is_complete(out):
             ds = read_result(out)
-            summary = summary_from_attrs(ds, self.summary_keys, self.summary_booleans)
-            summary.setdefault("output", str(out))
+            summary = summary_from_attrs(
+                ds, self.summary_keys, self.summary_booleans, defaults={"output": str(out)}
+            )
             return RunResult(dataset=ds, summary=summary, path=out)
         config_text = self.cfg.model_dump_json()
         protocol = self.protocol_params()

@@ -5,7 +5,7 @@ measures derived from the time series (drag and lift along the motion, free-run 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -178,13 +178,20 @@ def summary_from_attrs(
     ds: xr.Dataset,
     keys: Iterable[str] | None = None,
     booleans: Iterable[str] = ("bed_from_cache",),
+    defaults: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The run summary stored in a result file's attributes: ``keys`` (default: the drag
-    summary's), with ``booleans`` turned back from NetCDF's 0/1."""
+    summary's) in their order, with ``booleans`` turned back from NetCDF's 0/1; a key the
+    file lacks takes its value from ``defaults`` if there, else is left out."""
     if keys is None:
         keys = [f"{n}_{k}" for n in SUMMARY_SERIES for k in ("mean", "sem")]
         keys += DRAG_SUMMARY_KEYS
-    out = {k: _plain(ds.attrs[k]) for k in keys if k in ds.attrs}
+    defaults = defaults or {}
+    out = {
+        k: _plain(ds.attrs[k]) if k in ds.attrs else defaults[k]
+        for k in keys
+        if k in ds.attrs or k in defaults
+    }
     for key in booleans:
         if key in out:
             out[key] = bool(out[key])
