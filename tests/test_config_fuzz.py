@@ -84,7 +84,8 @@ def test_config_is_accepted_or_refused_clearly(flat: dict) -> None:
     flat = {k: v for k, v in flat.items() if v is not None}
     try:
         cfg = build_config(flat)
-    except InputError as exc:
+        cfg.check_drag_path()  # what a drag run checks before it starts
+    except (InputError, ValueError) as exc:
         message = str(exc)
         assert message and "Traceback" not in message
         # the message names a field or key it is about

@@ -51,11 +51,13 @@ def test_direction_range_start_and_walls() -> None:
         cfg_with(direction=4.0)
     left = cfg_with(direction=math.pi, travel=0.3)
     assert left.resolved_start_x() == pytest.approx(0.5 - 1.5 * 0.0254)
-    with pytest.raises(ValidationError, match="left wall"):
-        cfg_with(direction=math.pi, travel=0.48)
-    with pytest.raises(ValidationError, match="right wall"):
-        cfg_with(direction=0.5, travel=0.6)
+    # the drag path's checks are the drag protocol's (an impact never travels)
+    with pytest.raises(ValueError, match="left wall"):
+        cfg_with(direction=math.pi, travel=0.48).check_drag_path()
+    with pytest.raises(ValueError, match="right wall"):
+        cfg_with(direction=0.5, travel=0.6).check_drag_path()
     down = cfg_with(direction=-math.pi / 2, travel=2.0)  # x does not move: no wall is hit
+    down.check_drag_path()
     assert down.resolved_start_x() == pytest.approx(1.5 * 0.0254)
 
 

@@ -188,21 +188,19 @@ def test_snapshots_default_unchanged() -> None:
     [("0.1 mm", "must be in"), ("3 cm", "must be in"), ("-1 mm", "greater than 0")],
 )
 def test_snapshot_every_bad_values(spacing: str, text: str) -> None:
-    from pydantic import ValidationError
-
-    with pytest.raises(ValidationError, match=text) as info:
+    # a negative spacing is a bad field (a ValidationError, a ValueError); one outside the
+    # travel is refused by the drag protocol's path check (before any simulation)
+    with pytest.raises(ValueError, match=text) as info:
         RunConfig.model_validate(
             {"bed": {"grains": 400}, "container": {"width": 0.08},
              "drag": {"travel": 0.02, "depth": 0.015}, "measure": {"snapshot_every": spacing}}
-        )  # fmt: skip
+        ).check_drag_path()  # fmt: skip
     assert "snapshot_every" in str(info.value)
 
 
 def test_snapshot_every_caps_the_count() -> None:
-    from pydantic import ValidationError
-
-    with pytest.raises(ValidationError, match="at most 1000"):
+    with pytest.raises(ValueError, match="at most 1000"):
         RunConfig.model_validate(
             {"drag": {"travel": 0.9, "speed": 1.0},
              "measure": {"snapshot_every": 0.0008, "sample_interval": 0.0005}}
-        )  # fmt: skip
+        ).check_drag_path()  # fmt: skip

@@ -62,7 +62,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import Length, RunConfig, Shape, Speed, validation_message
-from ..configure import build_config, run_file_name
+from ..configure import InputError, build_config, run_file_name
 
 __all__ = [
     "PRESETS",
@@ -203,7 +203,13 @@ class StudySpec(BaseModel):
             "depth": point.depth,
             "seed": point.seed,
         }
-        return build_config(flat, f"the study {self.name!r} ({run_name(point)})")
+        origin = f"the study {self.name!r} ({run_name(point)})"
+        cfg = build_config(flat, origin)
+        try:
+            cfg.check_drag_path()  # a study's runs are drags: refuse a bad path before any work
+        except ValueError as exc:
+            raise InputError(f"{exc} (in {origin})") from None
+        return cfg
 
     def check(self) -> list[RunConfig]:
         """Validate every run's config now (before any work starts); returns them."""
