@@ -3,7 +3,9 @@
 Values may carry units (``--speed "103 cm/s"``). A TOML file (``--config``) takes the same
 names: the run flags at the top level (``speed = "103 cm/s"``) and any config section as a
 table (``[contact] mu_intruder = 0.3``). Flags override the file. ``--set section.name=value``
-reaches every other option. Bad input ends with a one-line error and exit code 2.
+reaches every other option. Every command reads them through
+:func:`graindrag.cli_options.config_from_cli`. ``--out`` names a file, ``--out-dir`` a folder.
+Bad input ends with a one-line error and exit code 2.
 """
 
 from __future__ import annotations
@@ -11,8 +13,9 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
@@ -27,9 +30,14 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from . import cli_options as opts
 from .cli_errors import fail as _fail
 from .config import RunConfig
-from .configure import InputError, build_config, default_output, load_toml, parse_sets
+from .overrides import InputError, build_config, default_output
+
+if TYPE_CHECKING:
+    from .experiment import Progress as ProgressCallback
+    from .experiment import RunResult
 
 app = typer.Typer(
     add_completion=False,
@@ -86,6 +94,29 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     Console().print(_table(summary, "graindrag run"))
 
 
+def run_with_progress(
+    start: Callable[[ProgressCallback], RunResult], *, as_json: bool, quiet: bool
+) -> RunResult:
+    """``start(progress)`` under a progress bar on stderr (none if ``quiet`` or not a
+    terminal), then the summary; a run's errors end the command (exit 2, or 128 + signal)."""
+    from .bed import BedError
+    from .checkpoint import CheckpointError
+    from .experiment import RunInterrupted
+    from .simulation import SimulationBlowup
+
+    show = not quiet and sys.stderr.isatty()
+    try:
+        with _make_progress(show) as progress:
+            result = start(_progress_callback(progress))
+    except RunInterrupted as exc:
+        err.print(f"[yellow]stopped:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+        raise typer.Exit(128 + exc.signum) from None
+    except (BedError, SimulationBlowup, CheckpointError, ValueError) as exc:
+        _fail(exc)
+    _print_summary(result.summary, as_json)
+    return result
+
+
 def execute(
     cfg: RunConfig,
     out: Path | None,
@@ -97,32 +128,17 @@ def execute(
     resume: bool = False,
     checkpoint_every: int | None = None,
     checkpoint_wall: float | None = 600.0,
-):
-    """Run one experiment with a progress bar; returns the RunResult."""
-    from .bed import BedError
-    from .checkpoint import CheckpointError
-    from .experiment import DragExperiment, RunInterrupted
-    from .simulation import SimulationBlowup
+) -> RunResult:
+    """Run one drag experiment with a progress bar; returns the RunResult."""
+    from .experiment import DragExperiment
 
-    show = not quiet and sys.stderr.isatty()
-    try:
-        with _make_progress(show) as progress:
-            exp = DragExperiment(
-                cfg, cache=cache, use_cache=use_cache, progress=_progress_callback(progress)
-            )
-            result = exp.run(
-                out,
-                resume=resume,
-                checkpoint_every=checkpoint_every,
-                checkpoint_wall=checkpoint_wall,
-            )
-    except RunInterrupted as exc:
-        err.print(f"[yellow]stopped:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
-        raise typer.Exit(128 + exc.signum) from None
-    except (BedError, SimulationBlowup, CheckpointError, ValueError) as exc:
-        _fail(exc)
-    _print_summary(result.summary, as_json)
-    return result
+    def start(progress: ProgressCallback) -> RunResult:
+        exp = DragExperiment(cfg, cache=cache, use_cache=use_cache, progress=progress)
+        return exp.run(
+            out, resume=resume, checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall
+        )
+
+    return run_with_progress(start, as_json=as_json, quiet=quiet)
 
 
 Opt = typer.Option
@@ -133,36 +149,28 @@ def run(
     shape: Annotated[
         str | None, Opt(help="circle, half_circle, inverted_half_circle, ellipse, polygon, plate")
     ] = None,
-    diameter: Annotated[
-        str | None, Opt(help='intruder diameter, e.g. "2.54 cm" (reference length of every shape)')
-    ] = None,
+    diameter: opts.Diameter = None,
     speed: Annotated[str | None, Opt(help='drag speed, e.g. "103 cm/s" (SI if no unit)')] = None,
     depth: Annotated[
         str | None, Opt(help='depth below the settled surface, e.g. "3.75 cm"')
     ] = None,
-    grains: Annotated[int | None, Opt(help="number of grains in the bed")] = None,
-    width: Annotated[str | None, Opt(help='container width, e.g. "100 cm"')] = None,
-    travel: Annotated[str | None, Opt(help="distance dragged (default 270 d_small)")] = None,
+    grains: opts.Grains = None,
+    width: opts.Width = None,
+    travel: opts.Travel = None,
     seed: Annotated[int | None, Opt(help="bed seed (independent runs)")] = None,
-    threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
-    dt: Annotated[
-        str | None, Opt(help='time step, "auto" (t_c/numerics.dt_fraction) or a time')
-    ] = None,
-    far_field: Annotated[
-        str | None, Opt(help="live (every grain integrated) or frozen (quiescent far field held)")
-    ] = None,
+    threads: opts.Threads = None,
+    dt: opts.Dt = None,
+    far_field: opts.FarField = None,
     backend: Annotated[
         str | None, Opt(help="engine: cpu, or cuda (experimental, needs an NVIDIA GPU)")
     ] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
-    config: Annotated[Path | None, Opt(help="TOML file with the same names")] = None,
-    set_: Annotated[
-        list[str] | None, Opt("--set", help="section.name=value (lists: [[0,0],[0.01,0],...])")
-    ] = None,
-    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
-    cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
+    config: opts.ConfigFile = None,
+    set_: opts.SetItems = None,
+    json_: opts.JsonFlag = False,
+    cache_dir: opts.CacheDir = None,
     no_cache: Annotated[bool, Opt("--no-cache", help="do not read or write the bed cache")] = False,
-    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    quiet: opts.QuietFlag = False,
     resume: Annotated[bool, Opt("--resume", help="continue from OUT.ckpt if present")] = False,
     checkpoint_every: Annotated[
         int | None, Opt(help="write a checkpoint every this many steps")
@@ -185,13 +193,10 @@ def run(
     spin: Annotated[
         str | None, Opt(help='prescribed (velocity) or initial angular velocity, "10 rad/s"')
     ] = None,
-    snapshot_every: Annotated[
-        str | None, Opt(help='store a configuration every this much travel, e.g. "5 mm"')
-    ] = None,
+    snapshot_every: opts.SnapshotEvery = None,
 ) -> None:
     """Run one drag experiment and write its result file."""
     try:
-        flat: dict[str, Any] = load_toml(config) if config else {}
         given = {
             "shape": shape,
             "diameter": diameter,
@@ -214,9 +219,7 @@ def run(
             "measure.snapshot_every": snapshot_every,
             "backend": backend,
         }
-        flat.update({k: v for k, v in given.items() if v is not None})
-        flat.update(parse_sets(set_))
-        cfg = build_config(flat, str(config) if config else "the command line")
+        cfg = opts.config_from_cli(given, config=config, sets=set_)
         if out is None:
             out = default_output(cfg)
     except InputError as exc:
@@ -251,19 +254,21 @@ DEMO = {
 
 @app.command()
 def demo(
-    out: Annotated[Path, Opt(help="directory for the result and figures")] = Path("graindrag-demo"),
-    threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
-    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
-    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    out_dir: Annotated[
+        Path | None, Opt(help="directory for the result and figures (default graindrag-demo)")
+    ] = None,
+    threads: opts.Threads = None,
+    json_: opts.JsonFlag = False,
+    quiet: opts.QuietFlag = False,
+    out_old: opts.OldOut = None,
 ) -> None:
     """A small drag run (4,000 grains, circle at 1.03 m/s, 3.75 cm deep) with figures."""
     from .plotting import demo_figure, save
 
-    flat = dict(DEMO)
-    if threads is not None:
-        flat["threads"] = threads
+    out = opts.out_dir(out_dir, out_old, "demo") or Path("graindrag-demo")
     try:
-        cfg = build_config(flat, "the demo")
+        cfg = build_config({**DEMO, **({"threads": threads} if threads is not None else {})},
+                           "the demo")  # fmt: skip
     except InputError as exc:
         _fail(exc)
     out.mkdir(parents=True, exist_ok=True)
@@ -277,12 +282,16 @@ def demo(
 @app.command()
 def plot(
     result: Annotated[Path, typer.Argument(help="a result file written by graindrag run")],
-    out: Annotated[Path | None, Opt(help="directory for the figures (default: beside it)")] = None,
+    out_dir: Annotated[
+        Path | None, Opt(help="directory for the figures (default: beside it)")
+    ] = None,
+    out_old: opts.OldOut = None,
 ) -> None:
     """Figures of one run: time series, snapshot with profiles, profiles, flow fields."""
     from .io import ResultFileError, read_result
     from .plotting import plot_fields, plot_profiles, plot_snapshot, plot_time_series, save
 
+    out = opts.out_dir(out_dir, out_old, "plot")
     try:
         ds = read_result(result)
     except ResultFileError as exc:
@@ -390,7 +399,7 @@ def _show_study(folder: Path, as_json: bool) -> None:
 @app.command()
 def show(
     path: Annotated[Path, typer.Argument(help="a result file (.nc) or a study directory")],
-    json_: Annotated[bool, Opt("--json", help="print one line of JSON")] = False,
+    json_: opts.JsonFlag = False,
 ) -> None:
     """Summary and configuration of a stored run, or the runs of a study and their state."""
     if path.is_dir():
@@ -404,48 +413,44 @@ def impact(
     height: Annotated[str, Opt(help='drop height of the lowest point, e.g. "5 cm"')] = "0",
     speed: Annotated[str, Opt(help='downward speed at that height, e.g. "1 m/s"')] = "0",
     shape: Annotated[str | None, Opt(help="intruder shape (default circle)")] = None,
-    grains: Annotated[int | None, Opt(help="number of grains in the bed")] = None,
-    width: Annotated[str | None, Opt(help='container width, e.g. "20 cm"')] = None,
+    diameter: opts.Diameter = None,
+    grains: opts.Grains = None,
+    width: opts.Width = None,
     seed: Annotated[int | None, Opt(help="bed seed")] = None,
-    threads: Annotated[int | None, Opt(help="threads (default all cores)")] = None,
+    threads: opts.Threads = None,
+    dt: opts.Dt = None,
     lock: Annotated[str | None, Opt(help='locked dofs, e.g. "x,rotation" (default none)')] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
-    config: Annotated[Path | None, Opt(help="TOML file with the run names")] = None,
-    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
-    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
-    cache_dir: Annotated[Path | None, Opt(help="settled-bed cache directory")] = None,
-    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    config: opts.ConfigFile = None,
+    set_: opts.SetItems = None,
+    json_: opts.JsonFlag = False,
+    cache_dir: opts.CacheDir = None,
+    quiet: opts.QuietFlag = False,
+    resume: Annotated[
+        bool, Opt("--resume", help="continue from OUT.ckpt if present (OUT done: read it back)")
+    ] = False,
 ) -> None:
     """Drop a free intruder onto a settled bed; stops when it is at rest (graindrag.impact)."""
-    from .bed import BedError
-    from .impact import ImpactExperiment
-    from .simulation import SimulationBlowup
+    from . import impact as impact_module
     from .units import to_si
 
     try:
-        flat: dict[str, Any] = load_toml(config) if config else {}
         given = {
-            "shape": shape, "grains": grains, "width": width, "seed": seed,
-            "threads": threads, "lock": lock,
+            "shape": shape, "diameter": diameter, "grains": grains, "width": width,
+            "seed": seed, "threads": threads, "dt": dt, "lock": lock,
         }  # fmt: skip
-        flat.update({k: v for k, v in given.items() if v is not None})
-        flat.update(parse_sets(set_))
-        flat["motion"] = "free"
-        cfg = build_config(flat, str(config) if config else "the command line")
+        cfg = opts.config_from_cli(given, config=config, sets=set_, fixed={"motion": "free"})
         h = to_si(height, "m")
         v = to_si(speed, "m/s")
     except (InputError, ValueError) as exc:
         _fail(exc)
-    show = not quiet and sys.stderr.isatty()
-    try:
-        with _make_progress(show) as progress:
-            exp = ImpactExperiment(
-                cfg, height=h, speed=v, cache=cache_dir, progress=_progress_callback(progress)
-            )
-            result = exp.run(out)
-    except (BedError, SimulationBlowup, ValueError) as exc:
-        _fail(exc)
-    _print_summary(result.summary, json_)
+
+    def start(progress: ProgressCallback) -> RunResult:
+        return impact_module.impact(
+            cfg, height=h, speed=v, out=out, cache=cache_dir, progress=progress, resume=resume
+        )
+
+    run_with_progress(start, as_json=json_, quiet=quiet)
 
 
 @app.command()

@@ -14,6 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
+from .. import cli_options as opts
 from ..cli_errors import fail as _fail
 
 Opt = typer.Option
@@ -34,9 +35,13 @@ def calibrate_cmd(
     reduce_only: Annotated[
         bool, Opt("--reduce-only", help="only reduce the runs already in the directory")
     ] = False,
-    json_: Annotated[bool, Opt("--json", help="print a one-line JSON summary")] = False,
+    json_: opts.JsonFlag = False,
+    quiet: opts.QuietFlag = False,
 ) -> None:
-    """Run the plate grid (resumable, on Dask) and write alpha tables and fitted coefficients."""
+    """Run the plate grid (resumable, on Dask) and write alpha tables and fitted coefficients.
+
+    Notes of the runs (a redone file, a failure) go to stderr; ``--quiet`` keeps only the
+    failures."""
     from .calibration import calibrate, grid_for
 
     try:
@@ -47,8 +52,9 @@ def calibrate_cmd(
         _fail(ValueError(f"--workers must be >= 1, got {workers}"))
     folder = runs if runs is not None else out.with_name(out.name + ".d")
     ds = calibrate(
-        folder, scale, grid=grid, workers=workers, scheduler=scheduler, run=not reduce_only
-    )
+        folder, scale, grid=grid, workers=workers, scheduler=scheduler, run=not reduce_only,
+        report=opts.note_printer(quiet),
+    )  # fmt: skip
     out.parent.mkdir(parents=True, exist_ok=True)
     ds.to_netcdf(out)
     from ..plotting import save
@@ -99,25 +105,22 @@ def predict_cmd(
     generic: Annotated[
         float | None, Opt(help="use the generic coefficients times ZETA (N/m^2) instead")
     ] = None,
-    config: Annotated[Path | None, Opt(help="TOML file with the names of graindrag run")] = None,
-    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value")] = None,
+    config: opts.ConfigFile = None,
+    set_: opts.SetItems = None,
     bins: Annotated[int, Opt(help="phi bins of the profile")] = 36,
-    json_: Annotated[bool, Opt("--json", help="print one JSON line")] = False,
+    json_: opts.JsonFlag = False,
 ) -> None:
     """RFT drag and lift (N, SI) of any shape, with the profile against phi."""
-    from ..configure import InputError, build_config, load_toml, parse_sets
     from ..experiment import motion_axes, outline_from_config
+    from ..overrides import InputError
     from .integrate import generic_table, predict
 
     try:
         if (rft is None) == (generic is None):
             raise InputError("give exactly one of --rft FILE or --generic ZETA")
-        flat: dict[str, Any] = load_toml(config) if config else {}
         given = {"shape": shape, "depth": depth, "speed": speed,
                  "intruder.angle_of_attack": angle, "drag.direction": direction}  # fmt: skip
-        flat.update({k: v for k, v in given.items() if v is not None})
-        flat.update(parse_sets(set_))
-        cfg = build_config(flat, str(config) if config else "the command line")
+        cfg = opts.config_from_cli(given, config=config, sets=set_)
         if generic is not None:
             table = generic_table(generic)
         elif rft is not None:  # exactly one of the two is given (checked above)
@@ -165,8 +168,12 @@ def validate_cmd(
     reduce_only: Annotated[
         bool, Opt("--reduce-only", help="only compare the runs already in the directory")
     ] = False,
+    json_: opts.JsonFlag = False,
 ) -> None:
-    """Direct DEM runs of other shapes on the calibration's bed against the RFT prediction."""
+    """Direct DEM runs of other shapes on the calibration's bed against the RFT prediction.
+
+    Prints the comparison as a Markdown table (also written beside OUT), or with --json one
+    line naming the files written."""
     import xarray as xr
 
     from .validate import markdown, validate
@@ -180,11 +187,21 @@ def validate_cmd(
     res.to_netcdf(out)
     text = markdown(res)
     out.with_suffix(".md").write_text(text)
+    figures: list[Path] = []
     if res.sizes.get("run", 0):
         from ..plotting import save
         from .figures import profile_figure
 
-        save(profile_figure(res), out.with_name(out.stem + "-profiles"))
+        figures = save(profile_figure(res), out.with_name(out.stem + "-profiles"))
+    if json_:
+        summary = {
+            "out": str(out),
+            "table": str(out.with_suffix(".md")),
+            "runs": int(res.sizes.get("run", 0)),
+            "figures": [str(p) for p in figures],
+        }
+        print(json.dumps(summary))
+        return
     print(text)
 
 

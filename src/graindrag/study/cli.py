@@ -18,6 +18,7 @@ from typing import Annotated, Any
 
 import typer
 
+from .. import cli_options as opts
 from ..cli_errors import fail as _fail
 
 Opt = typer.Option
@@ -33,7 +34,7 @@ def _console(stderr: bool = True):
 
 def _input_errors(*others: type[Exception]) -> tuple[type[Exception], ...]:
     """The errors of bad input (configuration, study spec), and ``others``."""
-    from ..configure import InputError
+    from ..overrides import InputError
     from .spec import SpecError
 
     return (InputError, SpecError, *others)
@@ -47,33 +48,45 @@ def sweep(
     speeds: Annotated[str | None, Opt(help='comma-separated with units: "10.3 cm/s,1 m/s"')] = None,
     depths: Annotated[str | None, Opt(help='comma-separated with units: "3.75 cm,7.5 cm"')] = None,
     seeds: Annotated[str | None, Opt(help='seeds: "0,1,2" or a range "0-4"')] = None,
-    grains: Annotated[int | None, Opt(help="grains in each bed")] = None,
-    width: Annotated[str | None, Opt(help='container width, e.g. "25 cm"')] = None,
-    travel: Annotated[str | None, Opt(help='distance dragged, e.g. "16 cm"')] = None,
-    set_: Annotated[list[str] | None, Opt("--set", help="section.name=value for every run")] = None,
+    diameter: opts.Diameter = None,
+    grains: opts.Grains = None,
+    width: opts.Width = None,
+    travel: opts.Travel = None,
+    threads: Annotated[int | None, Opt(help="threads of each run (default 1)")] = None,
+    dt: opts.Dt = None,
+    far_field: opts.FarField = None,
+    snapshot_every: opts.SnapshotEvery = None,
+    set_: opts.SetItems = None,
     name: Annotated[str | None, Opt(help="study name (default: file stem or preset)")] = None,
-    out: Annotated[Path | None, Opt(help="study directory (default graindrag-studies/NAME)")] = (
-        None
-    ),
+    out_dir: Annotated[
+        Path | None, Opt(help="study directory (default graindrag-studies/NAME)")
+    ] = None,
+    cache_dir: Annotated[
+        Path | None, Opt(help="settled-bed cache directory (default OUT_DIR/beds)")
+    ] = None,
     workers: Annotated[int | None, Opt(help="LocalCluster workers (default: one per core)")] = (
         None
     ),
     scheduler: Annotated[str | None, Opt(help="existing Dask scheduler, tcp://HOST:PORT")] = None,
-    json_: Annotated[bool, Opt("--json", help="end with a one-line JSON summary")] = False,
-    quiet: Annotated[bool, Opt("--quiet", help="no progress bar")] = False,
+    json_: opts.JsonFlag = False,
+    quiet: opts.QuietFlag = False,
     backend: Annotated[
         str | None, Opt(help="engine of every run: cpu, or cuda (experimental)")
     ] = None,
     batch: Annotated[
         int | None, Opt(help="with --backend cuda: runs at a time in one GPU batch (no Dask)")
     ] = None,
+    out_old: opts.OldOut = None,
 ) -> None:
-    """Run a study (grid of drag runs) on Dask; finished runs are skipped when run again."""
-    from ..configure import parse_sets
+    """Run a study (grid of drag runs) on Dask; finished runs are skipped when run again.
+
+    The run flags (--diameter, --grains, --dt ...) and --set apply to every run of the grid.
+    """
     from .spec import build_spec, parse_list, parse_seeds
     from .sweep import read_spec
     from .sweep import sweep as run_sweep
 
+    out = opts.out_dir(out_dir, out_old, "sweep")
     err = _console()
     try:
         grid = {
@@ -83,10 +96,12 @@ def sweep(
             "seeds": parse_seeds(seeds),
             "name": name,
         }
-        params: dict[str, Any] = {"grains": grains, "width": width, "travel": travel}
-        params.update(parse_sets(set_))
-        if backend is not None:
-            params["numerics.backend"] = backend
+        given = {
+            "diameter": diameter, "grains": grains, "width": width, "travel": travel,
+            "threads": threads, "dt": dt, "far_field": far_field,
+            "measure.snapshot_every": snapshot_every, "numerics.backend": backend,
+        }  # fmt: skip
+        params = opts.params_from_cli(given, sets=set_)
         if batch is not None and batch < 1:
             raise ValueError(f"--batch must be >= 1 run, got {batch}")
         base = None
@@ -96,7 +111,7 @@ def sweep(
         if not described:
             raise ValueError(
                 "give a STUDY.toml, --preset, or --speeds and --depths "
-                "(or --out DIR of an existing study to resume it)"
+                "(or --out-dir DIR of an existing study to resume it)"
             )
         spec = build_spec(
             study_file=study, preset=preset, scale=scale, grid=grid, params=params, base=base
@@ -115,8 +130,9 @@ def sweep(
             workers=workers,
             scheduler=scheduler,
             progress=show,
-            report=lambda text: err.print(text, highlight=False, soft_wrap=True),
+            report=opts.note_printer(quiet),
             batch=batch,
+            cache=cache_dir,
         )
     except KeyboardInterrupt:
         err.print(
@@ -316,15 +332,17 @@ def figures(
     ],
     vs: Annotated[str, Opt(help="speed axis: v (cm/s) or fr (Froude number)")] = "v",
     only: Annotated[str | None, Opt(help='a subset, e.g. "fig03,fig17"')] = None,
-    out: Annotated[Path | None, Opt(help="folder for the figures (default STUDY_DIR/figures)")] = (
-        None
-    ),
+    out_dir: Annotated[
+        Path | None, Opt(help="folder for the figures (default STUDY_DIR/figures)")
+    ] = None,
+    out_old: opts.OldOut = None,
 ) -> None:
     """Draw the paper's figures (fig02 ... fig25) that the study's data support."""
     from .figures import draw_all
     from .spec import parse_list
 
     err = _console()
+    out = opts.out_dir(out_dir, out_old, "figures")
     if not study_dir.is_dir():
         _fail(ValueError(f"{study_dir} is not a directory"))
     try:
@@ -341,12 +359,16 @@ def figures(
 
 def export_study(
     study_dir: Annotated[Path, Arg(help="a study directory written by graindrag sweep")],
-    out: Annotated[Path, Opt(help="record folder, e.g. docs/reproduction/paper-speed-full")],
+    out_dir: Annotated[
+        Path | None,
+        Opt(help="record folder (required), e.g. docs/reproduction/paper-speed-full"),
+    ] = None,
     coarsen: Annotated[int, Opt(help="average the flow fields over N x N cells")] = 1,
     merge: Annotated[
         bool,
-        Opt("--merge", help="keep the runs of the record in --out the study lacks (new seeds)"),
+        Opt("--merge", help="keep the runs of the record in --out-dir the study lacks (new seeds)"),
     ] = False,
+    out_old: opts.OldOut = None,
 ) -> None:
     """Write a study's compact record (runs.csv, averaged.nc); report and figures read it.
 
@@ -354,6 +376,9 @@ def export_study(
     from .record import export_study as export
     from .record import summary_line
 
+    out = opts.out_dir(out_dir, out_old, "export-study")
+    if out is None:
+        _fail(ValueError("give --out-dir, the record folder"))
     if not study_dir.is_dir():
         _fail(ValueError(f"{study_dir} is not a directory"))
     try:
