@@ -61,10 +61,17 @@ def test_run_json_end_to_end(tmp_path) -> None:
     assert summary["speed"] == pytest.approx(1.0)
     assert summary["depth"] == pytest.approx(0.015)
     # the per-run figures and the OVITO / ParaView exports of the same file
-    res = CliRunner().invoke(app, ["plot", str(out), "--out", str(tmp_path / "figs")])
+    res = CliRunner().invoke(app, ["plot", str(out), "--out-dir", str(tmp_path / "figs")])
     assert res.exit_code == 0, res.output
     for name in ("series", "profiles", "fields", "snapshot"):
         assert (tmp_path / "figs" / f"r-{name}.png").stat().st_size > 1000
+    # the old spelling of a folder, for one release: the same figures and a deprecation note
+    res = CliRunner().invoke(app, ["plot", str(out), "--out", str(tmp_path / "old")])
+    assert res.exit_code == 0, res.output
+    assert "DeprecationWarning: graindrag plot --out is deprecated, use --out-dir" in res.stderr
+    assert sorted(p.name for p in (tmp_path / "old").iterdir()) == sorted(
+        p.name for p in (tmp_path / "figs").iterdir()
+    )
     res = CliRunner().invoke(app, ["export", str(out), "--out", str(tmp_path / "s.xyz")])
     assert res.exit_code == 0, res.output
     lines = (tmp_path / "s.xyz").read_text().splitlines()
@@ -106,3 +113,32 @@ def test_bad_flags_give_one_clear_error(args, text) -> None:
     assert res.exit_code == 2
     assert text in res.output
     assert "Traceback" not in res.output
+
+
+@pytest.mark.parametrize(
+    ("command", "flags"),
+    [
+        (["sweep"], ["--diameter", "--dt", "--far-field"]),
+        (["impact"], ["--resume", "--quiet"]),
+        (["rft", "calibrate"], ["--quiet"]),
+    ],
+)
+def test_help_lists_the_new_flags(command: list[str], flags: list[str]) -> None:
+    """The issue's Show list: sweep takes the grid-wide run flags, impact resumes, calibrate
+    is quiet on request."""
+    res = CliRunner().invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    for flag in flags:
+        assert flag in res.output, f"graindrag {' '.join(command)} --help lacks {flag}"
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["run"], ["demo"], ["plot"], ["export"], ["show"], ["impact"], ["movie"], ["sweep"],
+     ["report"], ["figures"], ["export-study"], ["rft", "calibrate"], ["rft", "predict"],
+     ["rft", "validate"]],
+    ids=" ".join,
+)  # fmt: skip
+def test_every_command_has_help(command: list[str]) -> None:
+    res = CliRunner().invoke(app, [*command, "--help"])
+    assert res.exit_code == 0 and "Usage:" in res.output, res.output

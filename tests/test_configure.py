@@ -1,4 +1,5 @@
-"""Flat names -> RunConfig in one place: aliases, lists in --set, --diameter, one naming rule."""
+"""Flat names -> RunConfig in one place (graindrag.overrides, formerly graindrag.configure):
+aliases, lists in --set, --diameter, one naming rule."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from typer.testing import CliRunner
 
 from graindrag.cli import app
 from graindrag.config import RunConfig
-from graindrag.configure import (
+from graindrag.overrides import (
     ALIASES,
     RUN_FLAGS,
     InputError,
@@ -87,3 +88,17 @@ def test_a_study_takes_a_polygon_outline_from_flat_names() -> None:
     (cfg,) = spec.check()
     assert cfg.intruder.shape == "polygon" and len(cfg.intruder.vertices) == 3
     assert cfg.intruder.vertices[1] == (0.01, -0.01)
+
+
+def test_the_old_module_name_still_works_and_warns() -> None:
+    """``graindrag.configure`` re-exports every name of ``graindrag.overrides`` for one
+    release, with a DeprecationWarning."""
+    import importlib
+
+    import graindrag.overrides as overrides
+
+    with pytest.warns(DeprecationWarning, match="renamed graindrag.overrides"):
+        old = importlib.reload(importlib.import_module("graindrag.configure"))
+    assert set(old.__all__) == set(overrides.__all__) | {"DEFAULT_OUTPUT_DIR"}
+    for name in old.__all__:
+        assert getattr(old, name) is getattr(overrides, name), name
