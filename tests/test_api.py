@@ -11,7 +11,7 @@ import xarray as xr
 
 import graindrag
 from graindrag.bed import BedError, settled_bed
-from graindrag.configure import build_config
+from graindrag.overrides import build_config
 
 TINY = {"grains": 400, "width": 0.08, "travel": 0.02, "depth": 0.015, "speed": 1.0,
         "threads": 1, "seed": 4}  # fmt: skip

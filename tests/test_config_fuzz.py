@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from graindrag.config import RunConfig
-from graindrag.configure import ALIASES, InputError, build_config
+from graindrag.overrides import ALIASES, InputError, build_config
 
 NAMES = sorted(ALIASES) + [
     "contact.kappa",

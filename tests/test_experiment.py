@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from graindrag.bed import BedError, carve, check_depth
 from graindrag.checkpoint import checkpoint_path, load_checkpoint
 from graindrag.config import RunConfig
-from graindrag.configure import build_config
+from graindrag.overrides import build_config
 from graindrag.experiment import DragExperiment, Experiment, run
 from graindrag.io import is_complete, read_result
 from graindrag.measure import IntruderRecorder

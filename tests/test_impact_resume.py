@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from graindrag.checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from graindrag.cli import app
-from graindrag.configure import build_config, config_from_overrides
+from graindrag.overrides import build_config, config_from_overrides
 from graindrag.experiment import DragExperiment, RunResult
 from graindrag.impact import ImpactExperiment, _RestWatch, impact
 from graindrag.io import is_complete, read_result

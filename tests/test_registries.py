@@ -14,7 +14,7 @@ from pydantic import ValidationError
 import graindrag
 from graindrag import config, intruder, motion, shapes
 from graindrag.config import RunConfig, validation_message
-from graindrag.configure import InputError, build_config
+from graindrag.overrides import InputError, build_config
 from graindrag.intruder import Outline, segment
 from graindrag.kernels.motion import MODE_FORCE, MODE_SPRING
 from graindrag.motion import MODES, motion_from_config, register_mode, run_steps

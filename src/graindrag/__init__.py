@@ -39,7 +39,7 @@ _PUBLIC = {
     "bed_from_arrays": "bed",
     "load_bed": "bed",
     "save_bed": "bed",
-    "InputError": "configure",
+    "InputError": "overrides",
 }
 
 __all__ = [
@@ -69,7 +69,7 @@ __all__ = [
 if TYPE_CHECKING:
     from .bed import SettledBed, bed_from_arrays, load_bed, save_bed
     from .config import RunConfig
-    from .configure import InputError
+    from .overrides import InputError
     from .experiment import DragExperiment, RunResult, run
     from .intruder import Outline, arc, ellipse_piece, make_outline, segment
     from .io import read_result

@@ -13,7 +13,7 @@ measurements -> result file.
 
 from __future__ import annotations
 
-from ..configure import config_from_overrides
+from ..overrides import config_from_overrides
 from ..motion import motion_axes
 from .base import BedSource, Experiment, Progress, outline_from_config
 from .drag import DragExperiment

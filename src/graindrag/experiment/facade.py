@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..config import RunConfig
-from ..configure import config_from_overrides
+from ..overrides import config_from_overrides
 from ..intruder import Outline
 from ..measure import Recorder
 from .base import BedSource, Progress

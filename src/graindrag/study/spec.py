@@ -62,7 +62,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import Length, RunConfig, Shape, Speed, validation_message
-from ..configure import InputError, build_config, run_file_name
+from ..overrides import InputError, build_config, run_file_name
 
 __all__ = [
     "PRESETS",
