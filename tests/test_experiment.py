@@ -12,10 +12,10 @@ from pydantic import ValidationError
 from graindrag.bed import BedError, carve, check_depth
 from graindrag.checkpoint import checkpoint_path, load_checkpoint
 from graindrag.config import RunConfig
-from graindrag.overrides import build_config
 from graindrag.experiment import DragExperiment, Experiment, run
 from graindrag.io import is_complete, read_result
 from graindrag.measure import IntruderRecorder
+from graindrag.overrides import build_config
 
 # A 16 cm wide box with 1,600 grains settles to ~9.7 cm: room for depths of 2-5.5 cm.
 SMALL = {"grains": 1600, "width": 0.16, "travel": 0.10, "seed": 3, "threads": 1}

@@ -10,11 +10,11 @@ from typer.testing import CliRunner
 
 from graindrag.checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
 from graindrag.cli import app
-from graindrag.overrides import build_config, config_from_overrides
 from graindrag.experiment import DragExperiment, RunResult
 from graindrag.impact import ImpactExperiment, _RestWatch, impact
 from graindrag.io import is_complete, read_result
 from graindrag.measure import IntruderRecorder
+from graindrag.overrides import build_config, config_from_overrides
 
 # 1,600 grains in 16 cm settle to ~9.7 cm; the default drag travel (81 cm) is far longer
 # than the box, which a drop does not care about

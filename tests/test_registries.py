@@ -14,10 +14,10 @@ from pydantic import ValidationError
 import graindrag
 from graindrag import config, intruder, motion, shapes
 from graindrag.config import RunConfig, validation_message
-from graindrag.overrides import InputError, build_config
 from graindrag.intruder import Outline, segment
 from graindrag.kernels.motion import MODE_FORCE, MODE_SPRING
 from graindrag.motion import MODES, motion_from_config, register_mode, run_steps
+from graindrag.overrides import InputError, build_config
 from graindrag.shapes import outline_from_config, register_shape, shape_names
 
 TINY = {"grains": 400, "width": 0.08, "travel": 0.02, "depth": 0.015, "speed": 1.0,

@@ -69,11 +69,11 @@ __all__ = [
 if TYPE_CHECKING:
     from .bed import SettledBed, bed_from_arrays, load_bed, save_bed
     from .config import RunConfig
-    from .overrides import InputError
     from .experiment import DragExperiment, RunResult, run
     from .intruder import Outline, arc, ellipse_piece, make_outline, segment
     from .io import read_result
     from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+    from .overrides import InputError
     from .simulation import Simulation
 
 

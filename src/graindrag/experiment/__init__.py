@@ -13,8 +13,8 @@ measurements -> result file.
 
 from __future__ import annotations
 
-from ..overrides import config_from_overrides
 from ..motion import motion_axes
+from ..overrides import config_from_overrides
 from .base import BedSource, Experiment, Progress, outline_from_config
 from .drag import DragExperiment
 from .facade import run

@@ -7,9 +7,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..config import RunConfig
-from ..overrides import config_from_overrides
 from ..intruder import Outline
 from ..measure import Recorder
+from ..overrides import config_from_overrides
 from .base import BedSource, Progress
 from .drag import DragExperiment
 from .results import RunResult
