@@ -198,3 +198,32 @@ def test_explicit_runs_add_nothing_to_the_grid_axes(tmp_path) -> None:
     both = read_spec(tmp_path)
     assert (both.shapes, both.speeds, both.depths, both.seeds) == (["circle"], [1.0], [0.02], [0])
     assert both.runs == [run] and len(both.points()) == 2
+
+
+def test_presets_come_from_a_registry(monkeypatch) -> None:
+    """A package registers its presets; the paper's are registered by graindrag.paper, and
+    the names this module held before it are still importable."""
+    monkeypatch.setattr(sp, "_PRESETS", dict(sp._PRESETS))
+    assert sp.preset_names()[:2] == ["paper-speed", "paper-depth"]
+
+    def tiny(scale: str) -> StudySpec:
+        speeds = [0.5] if scale == "quick" else [0.5, 1.0]
+        return StudySpec(name=f"tiny-{scale}", preset="tiny", scale=scale, speeds=speeds,
+                         depths=[0.01], params={"grains": 300})  # fmt: skip
+
+    sp.register_preset("tiny", tiny)
+    assert "tiny" in sp.preset_names()
+    spec = build_spec(preset="tiny", scale="quick", params={"width": "9 cm"})
+    assert (spec.name, spec.speeds, spec.params) == ("tiny-quick", [0.5], {"grains": 300,
+                                                                          "width": "9 cm"})
+    with pytest.raises(SpecError, match="did you mean 'tiny'"):
+        preset_spec("tinny")
+    with pytest.raises(SpecError, match="unknown scale"):
+        preset_spec("tiny", "huge")
+    from graindrag.paper import presets
+    from graindrag.study.spec import PAPER_SPEEDS, PRESETS, QUICK, SHAPES3
+
+    assert (PRESETS, QUICK, SHAPES3) == (presets.PRESETS, presets.QUICK, presets.SHAPES3)
+    assert len(PAPER_SPEEDS) == 16
+    with pytest.raises(AttributeError):
+        sp.NOT_A_NAME  # noqa: B018

@@ -295,7 +295,7 @@ def report(
     ],
 ) -> None:
     """Print a study's tables (averages, fits, trail onset, cost); write them as CSV."""
-    from .analysis import report_tables, write_report
+    from .report import report_tables, write_report
 
     if not study_dir.is_dir():
         _fail(ValueError(f"{study_dir} is not a directory"))
@@ -321,7 +321,7 @@ def figures(
     ),
 ) -> None:
     """Draw the paper's figures (fig02 ... fig25) that the study's data support."""
-    from .figures import draw_all
+    from ..paper.figures import draw_all
     from .spec import parse_list
 
     err = _console()

@@ -5,15 +5,16 @@
 
 - ``runs.csv``: one row per finished run, the columns of :data:`RUN_COLUMNS` in SI units
   (``far_field`` is the run's summary key, ``"live"`` in files older than it; the wake
-  density is :func:`~.analysis.combine`'s);
-- ``averaged.nc``: the :func:`~.analysis.average` dataset (seed means, standard errors and
+  density is :func:`~.combine.combine`'s);
+- ``averaged.nc``: the :func:`~.seeds.average` dataset (seed means, standard errors and
   error bars of every series; angular profiles L(phi), R(phi), N(phi) with their errors; the
   intruder-frame velocity and density fields), floats as float32, zlib-compressed; the group
   ``runs`` holds every run's scalars (float64, as the report's ``runs`` table needs them);
   the groups ``extracts/<run stem>`` hold the parts of the few runs that figures draw one by
-  one (Fig. 2's time series, Fig. 15's outline, the last snapshot of Figs. 16 and 19).
+  one (:func:`register_run_picker`; for the paper: Fig. 2's time series, Fig. 15's outline,
+  the last snapshot of Figs. 16 and 19).
 
-:func:`~.analysis.load_study` reads such a directory (:func:`read_compact`) in place of the
+:func:`~.report.load_study` reads such a directory (:func:`read_compact`) in place of the
 run files, so ``graindrag report DIR`` and ``graindrag figures DIR`` give the same tables and
 figures from the record alone (float32 rounding aside: ~1e-7 relative). Fields can be
 coarsened (``coarsen`` cells into one, a plain mean of the cells that hold grains) where a
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,16 +47,11 @@ import xarray as xr
 
 from ..io import ENGINE
 from ..physics import froude
-from .analysis import (
-    FIELDS,
-    PROFILES,
-    _frame,
-    _seed_mean_sem,
-    _settle_cost_per_grain,
-    average,
-    combine,
-)
-from .sweep import RUNS_DIR
+from .combine import FIELDS, PROFILES, combine
+from .directory import RUNS_DIR
+from .report import _frame, _settle_cost_per_grain
+from .seeds import _seed_mean_sem, average
+from .spec import load_plugins
 
 __all__ = [
     "AVERAGED_NC",
@@ -65,6 +62,7 @@ __all__ = [
     "open_run",
     "read_compact",
     "read_extract",
+    "register_run_picker",
     "runs_table",
 ]
 
@@ -99,9 +97,12 @@ RUN_COLUMNS = (
 INTEGER_COLUMNS = ("seed", "steps", "grains")
 RUNS_GROUP = "runs"
 EXTRACTS_GROUP = "extracts"
-#: Figures that draw single runs; :func:`export_study` keeps the runs they read.
-RUN_FIGURES = ("fig02", "fig15", "fig16", "fig19")
-#: What those figures read of a run: time series, geometry, snapshot variables.
+#: Picks the runs whose extracts a record keeps, from the combined and averaged study: their
+#: ``run_file`` paths (:func:`register_run_picker`).
+RunPicker = Callable[[xr.Dataset, xr.Dataset], Sequence[str]]
+_RUN_PICKERS: list[RunPicker] = []
+#: What a record keeps of a picked run (what figures of single runs draw): time series,
+#: geometry, snapshot variables (the last snapshot only).
 EXTRACT_TIME = ("displacement", "drag", "lift")
 EXTRACT_STATIC = ("grain_radius", "intruder_outline_x", "intruder_outline_y")
 EXTRACT_SNAPSHOT = (
@@ -179,16 +180,18 @@ def _extract(path: str, record: str | None = None) -> xr.Dataset:
     return out
 
 
-def _runs_used(ds: xr.Dataset, avg: xr.Dataset) -> list[str]:
-    """The run files the single-run figures read (both speed axes pick the same runs)."""
-    from .figures import Context, draw_figure
+def register_run_picker(picker: RunPicker) -> None:
+    """Keep, in every record :func:`export_study` writes, the extracts of the runs ``picker``
+    names (e.g. the runs that figures of single runs draw: :mod:`graindrag.paper` registers
+    those of its Figs. 2, 15, 16 and 19)."""
+    if picker not in _RUN_PICKERS:
+        _RUN_PICKERS.append(picker)
 
-    ctx = Context(ds=ds, avg=avg, vs="v")
-    for name in RUN_FIGURES:
-        res = draw_figure(name, ctx)
-        if res.figure is not None:
-            res.figure.clear()
-    return list(dict.fromkeys(ctx.runs_used))
+
+def _runs_used(ds: xr.Dataset, avg: xr.Dataset) -> list[str]:
+    """The run files the registered pickers name, each once, in their order."""
+    load_plugins()
+    return list(dict.fromkeys(path for pick in _RUN_PICKERS for path in pick(ds, avg)))
 
 
 def _plain_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
@@ -230,7 +233,7 @@ def _pooled(
     """(mean, standard error, count) over the seeds of two disjoint sets of seeds, each given
     as (mean, standard error ``std(ddof=1)/sqrt(n)``, count): the pairwise update of the sum of
     squared deviations (Chan, Golub & LeVeque), so the result equals the direct one. An error
-    is NaN below two seeds, a mean NaN without any, as :func:`~.analysis.average` has them."""
+    is NaN below two seeds, a mean NaN without any, as :func:`~.seeds.average` has them."""
     m_a, s_a, n_a, m_b, s_b, n_b = xr.align(*a, *b, join="outer")
     n_a, n_b = n_a.fillna(0), n_b.fillna(0)
     m_a, m_b = m_a.where(n_a > 0, 0.0), m_b.where(n_b > 0, 0.0)
@@ -395,7 +398,7 @@ def export_study(
     With ``merge``, the runs of the record already in ``out`` that the study lacks are kept
     (see the module doc); a study holding all of them is exported alone, and without a
     record in ``out`` merging is a plain export. Raises ValueError when the study mixes
-    settings (:func:`~.analysis.combine`) or differs from the record merged, has no finished
+    settings (:func:`~.combine.combine`) or differs from the record merged, has no finished
     run, or ``out`` is the study directory itself. Files are written whole and then renamed,
     so a record committed while an export runs is never half-written. Returns the paths, the
     number of runs (``runs_merged``: those kept from the record) and the size of
@@ -481,7 +484,7 @@ def _objects(ds: xr.Dataset) -> xr.Dataset:
 
 
 def read_compact(directory: str | Path) -> tuple[xr.Dataset, xr.Dataset]:
-    """The (per-run, averaged) datasets of a compact record, as :func:`~.analysis.load_study`
+    """The (per-run, averaged) datasets of a compact record, as :func:`~.report.load_study`
     returns them for a study: the per-run one holds scalars only (no profiles or fields) and
     ``attrs["compact_record"]``, the path of ``averaged.nc`` (its extracts stand in for the
     run files)."""

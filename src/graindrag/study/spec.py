@@ -36,26 +36,20 @@ Keys given on the command line (``--speeds``, ``--grains`` ...) replace the file
 replace the preset's. Threads default to 1 per run: a study gets its parallelism from Dask
 workers, one run each.
 
-Presets (:func:`preset_spec`) reproduce the paper's designs: ``paper-speed`` (Figs. 2-5, 8-10,
-13-20: 16 speeds, 10.3 cm/s and 20.6 k cm/s for k = 1..15, at D = 3.75, 7.5 and 15 cm; 31,276
-grains in the 1 m box, a bed ~30 cm high) and ``paper-depth`` (Figs. 6, 7, 11, 12, 21-25: 10
-depths 3.75-37.5 cm at 61.8, 164.8 and 247.2 cm/s, i.e. 20.6 k cm/s for k = 3, 8, 12, which
-the captions round to 61.8 (61.7), 165 (168) and 247; 46,900 grains, ~45 cm high), three
-shapes and five seeds each, the paper's travel of 270 d_small. The ``quick`` scale
-(:data:`QUICK`) keeps the grains, contact law and intruder but cuts the box to 25 cm wide
-(grains scaled with the width, so the bed keeps the paper's height and every depth fits),
-the travel, the grid and the seeds.
+Presets (:func:`preset_spec`) are named specs at a scale (``full``, ``quick``): a package
+registers its own with :func:`register_preset`, and a lookup imports the modules of
+:data:`PLUGIN_MODULES` first. The paper's designs (``paper-speed``, ``paper-depth``) live in
+:mod:`graindrag.paper.presets`.
 """
 
 from __future__ import annotations
 
 import difflib
+import importlib
 import itertools
-import json
 import math
 import tomllib
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -65,28 +59,19 @@ from ..config import Length, RunConfig, Shape, Speed, validation_message
 from ..configure import build_config, run_file_name
 
 __all__ = [
-    "PRESETS",
-    "QUICK",
+    "PLUGIN_MODULES",
     "RunPoint",
     "StudySpec",
     "build_spec",
+    "load_plugins",
     "load_study_file",
     "parse_list",
+    "preset_names",
     "preset_spec",
+    "register_preset",
     "run_name",
 ]
 
-CM = 0.01
-SHAPES3: tuple[str, ...] = ("circle", "half_circle", "inverted_half_circle")
-#: The paper's 16 drag speeds (m/s): 10.3 cm/s and 20.6 k cm/s, k = 1..15 (Sec. II).
-PAPER_SPEEDS: tuple[float, ...] = (0.103, *(round(0.206 * k, 6) for k in range(1, 16)))
-#: Depths of the speed study (Figs. 3-5, 8-10, 17, 18, 20).
-PAPER_SPEED_DEPTHS: tuple[float, ...] = (0.0375, 0.075, 0.15)
-#: The 10 depths of the depth study, 3.75-37.5 cm (Sec. II).
-PAPER_DEPTHS: tuple[float, ...] = tuple(round(0.0375 * k, 6) for k in range(1, 11))
-#: Speeds of the depth study (Figs. 6, 7, 11, 12, 21-25): 20.6 k cm/s for k = 3, 8, 12.
-PAPER_DEPTH_SPEEDS: tuple[float, ...] = (0.618, 1.648, 2.472)
-PAPER_SEEDS: tuple[int, ...] = (0, 1, 2, 3, 4)
 STUDY_KEYS = ("name", "preset", "scale", "shapes", "speeds", "depths", "seeds", "run", "runs")
 
 
@@ -216,71 +201,74 @@ class StudySpec(BaseModel):
 
 
 # --------------------------------------------------------------------------- presets
-@dataclass(frozen=True)
-class Scale:
-    """How a preset is cut down: shared run parameters and the grid that remains."""
+#: A preset: its spec at a scale (one of :data:`SCALES`, checked before the call).
+PresetBuilder = Callable[[str], StudySpec]
+#: The scales a preset is asked for: ``full`` (its design) and ``quick`` (cut down).
+SCALES: tuple[str, ...] = ("full", "quick")
+#: Modules that plug into the study when imported: presets (:func:`register_preset`) and the
+#: runs a compact record keeps (:func:`graindrag.study.record.register_run_picker`). A lookup
+#: imports them first (:func:`load_plugins`), so a name resolves without an import by hand.
+PLUGIN_MODULES: list[str] = ["graindrag.paper"]
+_PRESETS: dict[str, PresetBuilder] = {}
+_LOADED: set[str] = set()
 
-    params: dict[str, Any]
-    speeds: tuple[float, ...]
-    depths: tuple[float, ...]
-    seeds: tuple[int, ...]
+
+def register_preset(name: str, builder: PresetBuilder) -> None:
+    """Make ``name`` a preset of ``graindrag sweep --preset``: ``builder(scale)`` returns its
+    spec at ``scale`` (``full`` or ``quick``). Registering a name again replaces it."""
+    _PRESETS[name] = builder
 
 
-#: Box width of the quick scale (m): a quarter of the paper's 1 m.
-QUICK_WIDTH = 0.25
-#: Travel of the quick scale (m): 16 cm (~6 d_I, 53 d_small; the paper drags 270 d_small),
-#: the first half (3.1 d_I) excluded from averages, ending 3.9 cm before the far wall.
-QUICK_TRAVEL = 0.16
+def load_plugins() -> None:
+    """Import each of :data:`PLUGIN_MODULES` not yet loaded (one that fails to import raises)."""
+    for module in PLUGIN_MODULES:
+        if module not in _LOADED:
+            importlib.import_module(module)
+            _LOADED.add(module)
 
-#: The quick scale of each preset (see the module docstring; timings in docs/reproduction.md).
-QUICK: dict[str, Scale] = {
-    "paper-speed": Scale(
-        # 31,276 grains per metre of width keeps the paper's ~30 cm bed height
-        params={"grains": round(31276 * QUICK_WIDTH), "width": QUICK_WIDTH, "travel": QUICK_TRAVEL},
-        # 8 of the 16 speeds: those of Figs. 13-14 (10.3, 41.2, ..., 309 cm/s)
-        speeds=(0.103, 0.412, 0.824, 1.236, 1.648, 2.266, 2.678, 3.09),
-        depths=PAPER_SPEED_DEPTHS,
-        seeds=(0, 1),
-    ),
-    "paper-depth": Scale(
-        params={"grains": round(46900 * QUICK_WIDTH), "width": QUICK_WIDTH, "travel": QUICK_TRAVEL},
-        speeds=PAPER_DEPTH_SPEEDS,
-        depths=(0.0375, 0.075, 0.15, 0.225, 0.30, 0.375),
-        seeds=(0, 1),
-    ),
-}
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "paper-speed": {
-        "shapes": list(SHAPES3),
-        "speeds": list(PAPER_SPEEDS),
-        "depths": list(PAPER_SPEED_DEPTHS),
-        "seeds": list(PAPER_SEEDS),
-        "params": {"grains": 31276},
-    },
-    "paper-depth": {
-        "shapes": list(SHAPES3),
-        "speeds": list(PAPER_DEPTH_SPEEDS),
-        "depths": list(PAPER_DEPTHS),
-        "seeds": list(PAPER_SEEDS),
-        "params": {"grains": 46900},
-    },
-}
+def preset_names() -> list[str]:
+    """The registered presets, in the order they were registered."""
+    load_plugins()
+    return list(_PRESETS)
 
 
 def preset_spec(name: str, scale: str = "full") -> StudySpec:
-    """The preset ``name`` (``paper-speed``, ``paper-depth``) at ``scale`` (full, quick)."""
-    if name not in PRESETS:
-        raise SpecError(f"unknown preset {name!r}{_suggest(name, list(PRESETS))}")
-    if scale not in ("full", "quick"):
-        raise SpecError(f"unknown scale {scale!r}: use full or quick")
-    data = json.loads(json.dumps(PRESETS[name]))  # a deep copy
-    if scale == "quick":
-        q = QUICK[name]
-        data.update(speeds=list(q.speeds), depths=list(q.depths), seeds=list(q.seeds))
-        data["params"].update(q.params)
-    suffix = "" if scale == "full" else f"-{scale}"
-    return StudySpec(name=f"{name}{suffix}", preset=name, scale=scale, **data)
+    """The preset ``name`` (e.g. ``paper-speed``, ``paper-depth``) at ``scale`` (full, quick)."""
+    names = preset_names()
+    if name not in names:
+        raise SpecError(f"unknown preset {name!r}{_suggest(name, names)}")
+    if scale not in SCALES:
+        raise SpecError(f"unknown scale {scale!r}: use {' or '.join(SCALES)}")
+    return _PRESETS[name](scale)
+
+
+#: Names of the paper's presets that this module held before :mod:`graindrag.paper`: read
+#: from there (kept for one release).
+_MOVED_TO_PAPER = frozenset(
+    {
+        "PAPER_DEPTHS",
+        "PAPER_DEPTH_SPEEDS",
+        "PAPER_SEEDS",
+        "PAPER_SPEEDS",
+        "PAPER_SPEED_DEPTHS",
+        "PRESETS",
+        "QUICK",
+        "QUICK_TRAVEL",
+        "QUICK_WIDTH",
+        "SHAPES3",
+        "Scale",
+    }
+)
+
+
+def __getattr__(name: str) -> Any:
+    """The paper's preset constants under their old names (:mod:`graindrag.paper.presets`)."""
+    if name in _MOVED_TO_PAPER:
+        from ..paper import presets
+
+        return getattr(presets, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------- building a spec
