@@ -114,3 +114,34 @@ def test_cpu_left_prices_each_run_at_its_speed(tmp_path: Path) -> None:
     overall = (2.0 * cost[1.0, 1] + cost[2.0, 1]) / (cost[1.0, 1] + cost[2.0, 1])
     expected = 2.0 * cost[1.0, 2] + 1.0 * cost[2.0, 2] + overall * (cost[3.0, 1] + cost[3.0, 2])
     assert cpu_left(list(runs.values())) == pytest.approx(expected, rel=1e-12)
+
+
+def test_show_counts_only_the_cells_the_sweeps_asked_for(tmp_path: Path) -> None:
+    """Two sweeps of one study into one directory, one shape at two speeds, another at a
+    third: the 3 x 2 cells of the axes' product hold 3 that no sweep asked for, which
+    show does not count (nor price in the work done)."""
+    params = {k: TINY[k] for k in ("grains", "width", "travel")}
+    base = {"name": "tiny", "depths": [0.015], "seeds": [4], "params": params}
+    first = StudySpec(shapes=["circle"], speeds=[1.0, 2.0], **base)
+    second = StudySpec(shapes=["half_circle"], speeds=[3.0], **base)
+    write_spec(first, tmp_path)
+    write_spec(second, tmp_path)
+    shown = _json([str(tmp_path)])
+    asked = {(p.shape, p.speed) for p in [*first.points(), *second.points()]}
+    assert {(r["shape"], r["speed"]) for r in shown["runs"]} == asked
+    assert (shown["done"], shown["partial"], shown["missing"]) == (0, 0, 3)
+    assert shown["work_done"] == 0.0 and shown["cpu_s_left"] is None
+    res = CliRunner().invoke(app, ["show", str(tmp_path)])
+    assert res.exit_code == 0 and "0 done, 0 partial, 3 missing" in res.output
+
+
+def test_show_reads_a_study_json_older_than_sweeps(tmp_path: Path) -> None:
+    """A record without ``sweeps`` is the product of its axes, as show counted it before."""
+    params = {k: TINY[k] for k in ("grains", "width", "travel")}
+    spec = StudySpec(name="tiny", shapes=["circle", "half_circle"], speeds=[1.0, 2.0],
+                     depths=[0.015], params=params)  # fmt: skip
+    data = spec.model_dump(mode="json")
+    del data["sweeps"]
+    (tmp_path / "study.json").write_text(json.dumps(data, indent=2))
+    shown = _json([str(tmp_path)])
+    assert (shown["done"], shown["partial"], shown["missing"]) == (0, 0, 4)

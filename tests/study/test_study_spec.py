@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -183,7 +184,14 @@ def test_sweeps_on_one_directory_record_the_union_of_their_grids(tmp_path) -> No
     assert both.shapes == ["half_circle", "circle"]
     assert both.speeds == [0.618, 2.472]  # 6 significant digits name one run: not repeated
     assert both.depths == [0.01, 0.02]
-    assert len(both.points()) == 2 * 2 * 2
+    assert len(both.grid().points()) == 2 * 2 * 2  # the axes' product ...
+    # ... of which the study runs only the cells a sweep asked for: 2 x 2 + 1 x 2
+    assert [(g.shapes, len(g.points())) for g in both.sweeps] == [
+        (["half_circle"], 4),
+        (["circle"], 2),
+    ]
+    assert len(both.points()) == 2 * 2 + 2
+    assert {p.shape for p in both.points() if p.speed > 1.0} == {"half_circle"}
     # a study of other shared parameters is another study: it replaces the record
     write_spec(StudySpec(shapes=["circle"], speeds=[1.0], depths=[0.01], name="s"), tmp_path)
     assert (read_spec(tmp_path).speeds, read_spec(tmp_path).params) == ([1.0], {})
@@ -198,6 +206,46 @@ def test_explicit_runs_add_nothing_to_the_grid_axes(tmp_path) -> None:
     both = read_spec(tmp_path)
     assert (both.shapes, both.speeds, both.depths, both.seeds) == (["circle"], [1.0], [0.02], [0])
     assert both.runs == [run] and len(both.points()) == 2
+
+
+def test_a_recorded_study_resumes_its_cells_and_grows_by_a_new_grid(tmp_path) -> None:
+    from graindrag.study.sweep import read_spec, write_spec
+
+    base = {"name": "s", "depths": [0.01], "params": {"grains": 300}}
+    write_spec(StudySpec(shapes=["half_circle"], speeds=[0.5, 1.0], **base), tmp_path)
+    write_spec(StudySpec(shapes=["circle"], speeds=[2.0], **base), tmp_path)
+    recorded = read_spec(tmp_path)
+    assert len(recorded.grid().points()) == 6 and len(recorded.points()) == 3
+    # --out DIR alone: exactly the cells asked for, and the record does not change
+    resumed = build_spec(base=recorded, params={"grains": None})
+    assert resumed.points() == recorded.points()
+    before = (tmp_path / "study.json").read_text()
+    write_spec(resumed, tmp_path)
+    assert (tmp_path / "study.json").read_text() == before
+    # a sweep asking again for cells already asked adds no grid
+    write_spec(StudySpec(shapes=["circle"], speeds=[2.0], **base), tmp_path)
+    assert len(read_spec(tmp_path).sweeps) == 2
+    # --out DIR --speeds ...: the recorded axes with the new speeds, one more grid
+    grown = build_spec(base=recorded, grid={"speeds": ["3 m/s"]})
+    assert grown.sweeps == [] and len(grown.points()) == 2
+    write_spec(grown, tmp_path)
+    assert len(read_spec(tmp_path).points()) == 3 + 2
+
+
+def test_a_study_json_without_sweeps_reads_as_its_grid(tmp_path) -> None:
+    """A record written before ``sweeps`` existed: its axes' product, as it was read then."""
+    from graindrag.study.sweep import SPEC_FILE, read_spec, write_spec
+
+    old = StudySpec(name="s", shapes=["circle", "half_circle"], speeds=[0.5, 1.0], depths=[0.01])
+    data = old.model_dump(mode="json")
+    del data["sweeps"]
+    (tmp_path / SPEC_FILE).write_text(json.dumps(data, indent=2))
+    spec = read_spec(tmp_path)
+    assert spec.sweeps == [] and len(spec.points()) == 4
+    # the next sweep of the same study keeps the old grid as the first one asked for
+    write_spec(StudySpec(name="s", shapes=["circle"], speeds=[2.0], depths=[0.01]), tmp_path)
+    both = read_spec(tmp_path)
+    assert [len(g.points()) for g in both.sweeps] == [4, 1] and len(both.points()) == 5
 
 
 def test_presets_come_from_a_registry(monkeypatch) -> None:

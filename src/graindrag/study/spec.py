@@ -40,6 +40,12 @@ Presets (:func:`preset_spec`) are named specs at a scale (``full``, ``quick``): 
 registers its own with :func:`register_preset`, and a lookup imports the modules of
 :data:`PLUGIN_MODULES` first. The paper's designs (``paper-speed``, ``paper-depth``) live in
 :mod:`graindrag.paper.presets`.
+
+A study directory's ``study.json`` (:func:`graindrag.study.sweep.write_spec`) holds the spec
+of the whole study: its axes are the union of the sweeps' (so ``--out DIR`` with new values
+extends it) and ``sweeps`` lists the grid each sweep asked for (:class:`SweepGrid`), whose
+cells are the study's runs (:meth:`StudySpec.points`). A ``study.json`` without ``sweeps``
+(written before it existed) is its own axes' product, as then.
 """
 
 from __future__ import annotations
@@ -62,6 +68,7 @@ __all__ = [
     "PLUGIN_MODULES",
     "RunPoint",
     "StudySpec",
+    "SweepGrid",
     "build_spec",
     "load_plugins",
     "load_study_file",
@@ -72,6 +79,8 @@ __all__ = [
     "run_name",
 ]
 
+#: The axes of a grid, in the order of ``shape x speed x depth x seed``.
+GRID_AXES = ("shapes", "speeds", "depths", "seeds")
 STUDY_KEYS = ("name", "preset", "scale", "shapes", "speeds", "depths", "seeds", "run", "runs")
 
 
@@ -104,12 +113,36 @@ def _unique(values: Iterable[Any]) -> list[Any]:
     return out
 
 
+class SweepGrid(BaseModel):
+    """The cells one sweep asked for: its grid ``shapes x speeds x depths x seeds`` and its
+    explicit runs (what ``study.json`` records per sweep, :attr:`StudySpec.sweeps`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    shapes: list[Shape] = []
+    speeds: list[Speed] = []
+    depths: list[Length] = []
+    seeds: list[int] = []
+    runs: list[RunPoint] = []
+
+    def points(self) -> list[RunPoint]:
+        """The grid's cells (shape, depth, seed, speed order), then the explicit runs."""
+        grid = [
+            RunPoint(shape=sh, speed=v, depth=d, seed=s)
+            for sh, d, s, v in itertools.product(self.shapes, self.depths, self.seeds, self.speeds)
+        ]
+        return _unique([*grid, *self.runs])
+
+
 class StudySpec(BaseModel):
     """A study: the grid (shapes x speeds x depths x seeds), explicit runs, shared parameters.
 
     ``params`` holds the shared run parameters with the names of ``graindrag run``'s flags
     (``grains``, ``width``, ``travel``, ``threads`` ...) or dotted ``section.name`` keys;
     ``threads`` defaults to 1. ``preset``/``scale`` only record where the spec came from.
+    ``sweeps``, which only a study directory's record sets, lists the grid each sweep on it
+    asked for: then those cells are the study's runs, and the axes (their union) are the
+    values a new sweep of the directory starts from.
     """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -123,6 +156,7 @@ class StudySpec(BaseModel):
     params: dict[str, Any] = {}
     preset: str | None = None
     scale: Literal["full", "quick"] | None = None
+    sweeps: list[SweepGrid] = []
 
     @field_validator("seeds", mode="before")
     @classmethod
@@ -167,13 +201,20 @@ class StudySpec(BaseModel):
             seen[name] = p
         return self
 
+    def grid(self) -> SweepGrid:
+        """This spec's own axes and explicit runs, as one sweep asks for them."""
+        return SweepGrid(**self.model_dump(include={*GRID_AXES, "runs"}))
+
     def points(self) -> list[RunPoint]:
-        """Every run: the grid (shape, depth, seed, speed order) then the explicit runs."""
-        grid = [
-            RunPoint(shape=sh, speed=v, depth=d, seed=s)
-            for sh, d, s, v in itertools.product(self.shapes, self.depths, self.seeds, self.speeds)
-        ]
-        return _unique([*grid, *self.runs])
+        """Every run: the grid (shape, depth, seed, speed order) then the explicit runs; for a
+        recorded study (``sweeps``) the cells its sweeps asked for, each file name once."""
+        if not self.sweeps:
+            return self.grid().points()
+        cells: dict[str, RunPoint] = {}
+        for sweep in self.sweeps:
+            for p in sweep.points():
+                cells.setdefault(run_name(p), p)
+        return list(cells.values())
 
     def run_params(self) -> dict[str, Any]:
         """Shared flat parameters with the study default ``threads = 1``."""
@@ -353,7 +394,9 @@ def build_spec(
 
     ``grid`` may hold ``shapes``, ``speeds``, ``depths``, ``seeds``, ``name`` (None = not
     given); ``params`` run parameters (flat names or dotted keys; None values ignored);
-    ``base`` a spec to start from when no preset is named (the one a study directory records).
+    ``base`` a spec to start from when no preset is named (the one a study directory records:
+    it keeps the cells of its sweeps unless a grid axis is given, which makes the spec the
+    product of the base's axes and the given ones).
     """
     data: dict[str, Any] = base.model_dump() if base is not None else {}
     file_data = load_study_file(study_file) if study_file is not None else {}
@@ -364,6 +407,10 @@ def build_spec(
         data = preset_spec(preset, scale or "full").model_dump()
     elif scale not in (None, "full") and base is None:
         raise SpecError(f"--scale {scale} applies to a preset; give --preset or 'preset ='")
+    if any(k in file_data for k in (*GRID_AXES, "runs")) or any(
+        (grid or {}).get(k) is not None for k in GRID_AXES
+    ):
+        data["sweeps"] = []  # a new grid: this sweep asks for its product, not the record's
     shared = dict(data.get("params", {}))
     shared.update(file_data.pop("params", {}))
     data.update(file_data)
