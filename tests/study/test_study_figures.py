@@ -11,8 +11,9 @@ from study_helpers import tiny_spec
 from typer.testing import CliRunner
 
 from graindrag.cli import app
-from graindrag.study.analysis import combine
-from graindrag.study.figures import FIGURES, draw_all
+from graindrag.paper.figures import FIGURES, draw_all, runs_read
+from graindrag.study.combine import combine
+from graindrag.study.seeds import average
 from graindrag.study.sweep import sweep
 
 pytest.importorskip("distributed")
@@ -117,3 +118,38 @@ def test_report_cli(study) -> None:
     assert res.exit_code == 0, res.output
     assert "trail onset" in res.output and "a + b V^2" in res.output
     assert (study / "report" / "fit_drag_vs_depth.csv").is_file()
+
+
+def test_a_record_keeps_the_runs_the_registered_pickers_name(
+    study, combined, tmp_path, monkeypatch
+) -> None:
+    """The paper's single-run figures name the runs whose extracts a record keeps; another
+    registered picker adds its own, and the record keeps no other run."""
+    from graindrag.study import record as rec
+
+    paper = runs_read(combined, average(combined))
+    files = [str(p) for p in combined["run_file"].values.ravel() if p]
+    assert paper and set(paper) < set(files)
+    extra = next(p for p in files if p not in paper)
+    monkeypatch.setattr(rec, "_RUN_PICKERS", list(rec._RUN_PICKERS))
+    rec.register_run_picker(lambda ds, avg: [extra])
+    result = rec.export_study(study, tmp_path / "record")
+    averaged = tmp_path / "record" / rec.AVERAGED_NC
+    kept = {p for p in files if rec.read_extract(averaged, p) is not None}
+    assert kept == {*paper, extra}, result
+
+
+def test_the_old_module_paths_hold_the_same_objects() -> None:
+    """graindrag.study.analysis and .figures re-export what moved (kept for one release)."""
+    from graindrag.paper import figures as paper_figures
+    from graindrag.study import analysis, combine, features, fits, report, seeds
+    from graindrag.study import figures as old_figures
+
+    for module in (combine, seeds, fits, features, report):
+        for name in module.__all__:
+            assert getattr(analysis, name) is getattr(module, name), name
+    assert set(analysis.__all__) <= set(dir(analysis))
+    for name in paper_figures.__all__:
+        assert getattr(old_figures, name) is getattr(paper_figures, name), name
+    assert old_figures.FIGURES["fig13"].__module__ == "graindrag.paper.figures_speed"
+
