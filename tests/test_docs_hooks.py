@@ -59,3 +59,93 @@ def test_optional_pages_enter_the_nav_only_when_present(hooks, tmp_path) -> None
     assert config["nav"] == [
         {"Home": "index.md"}, {"Time step": "timestep.md"}, {"More": [{"Home again": "index.md"}]}
     ]  # fmt: skip
+
+
+CLAIMS = """
+[[record]]
+design = "speed"
+path = "docs/reproduction/paper-speed-full"
+runs = 735
+seeds = [0, 1, 2, 3, 4]
+cells = 147
+averaged_nc_bytes = 9801208
+runs_csv_bytes = 177606
+files = 48
+bytes = 17087213
+
+[[seed_check]]
+design = "speed"
+series = "lift"
+cells = 147
+dof = 588
+scatter_ratio = 1.04
+cells_beyond = 3
+
+[[claim]]
+id = "speed-a"
+design = "speed"
+figures = "8, 99"
+claim = "The lift is positive | always."
+paper = "always positive"
+ours = "positive at 51 of 51 points, a > b"
+verdict = "reproduced"
+reason = "every point"
+
+[[claim.number]]
+name = "n"
+value = 51
+digits = 0
+unit = ""
+how = "count"
+
+[[claim]]
+id = "speed-b"
+design = "speed"
+figures = "3-5"
+claim = "The drag is quadratic."
+paper = ""
+ours = "n = 1.88 ± 0.05"
+verdict = "partly"
+reason = ""
+"""
+
+
+def test_claim_tables_are_rendered_from_the_claims_file(hooks, tmp_path) -> None:
+    path = tmp_path / "claims.toml"
+    path.write_text(CLAIMS, encoding="utf-8")
+    text = hooks.claims_markdown("speed", path)
+    rows = text.splitlines()
+    assert rows[0] == (
+        "| paper's fig. | claim | the paper's value | ours (five-seed record) | verdict |"
+    )
+    # our figure linked where the record has it, plain where not; cells escaped
+    assert rows[2] == (
+        "| [8](reproduction/paper-speed-full/fig08.png), 99 | The lift is positive \\| always. | "
+        "always positive | positive at 51 of 51 points, a &gt; b | **reproduced**: every point |"
+    )
+    assert rows[3].startswith("| [3](reproduction/paper-speed-full/fig03.png)-[5](")
+    assert rows[3].endswith("| The drag is quadratic. | - | n = 1.88 ± 0.05 | **partly** |")
+    assert "*2 claims: 1 reproduced, 1 partly." in text
+    # a page one folder down links one folder up
+    assert "(../reproduction/paper-speed-full/fig08.png)" in hooks.claims_markdown(
+        "speed", path, base="../"
+    )
+    assert "| speed | 735 | 5 | 147 | 48 | 17.1 MB | 9.8 MB | 178 kB |" in hooks.claims_markdown(
+        "records", path
+    )
+    assert "| speed | lift | 147 | 588 | 1.04 | 3 |" in hooks.claims_markdown("seeds", path)
+    with pytest.raises(ValueError, match="no such design"):
+        hooks.claims_markdown("depth", path)
+
+
+def test_claims_markers_are_replaced_in_the_page(hooks, tmp_path, monkeypatch) -> None:
+    from types import SimpleNamespace
+
+    path = tmp_path / "claims.toml"
+    path.write_text(CLAIMS, encoding="utf-8")
+    monkeypatch.setattr(hooks, "CLAIMS_FILE", path)
+    page = SimpleNamespace(file=SimpleNamespace(src_uri="reproduction.md"))
+    text = hooks.on_page_markdown("# R\n\n<!-- claims: speed -->\n\nafter\n", page=page)
+    assert "<!-- claims" not in text and "| The drag is quadratic. |" in text
+    assert text.startswith("# R\n\n| paper's fig. |") and text.endswith("\n\nafter\n")
+    assert hooks.on_page_markdown("no markers", page=page) == "no markers"

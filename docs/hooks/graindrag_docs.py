@@ -10,6 +10,10 @@
   attribute of a result file, read back from a tiny real run: 400 grains, 2 cm of travel).
   A variable or attribute the run writes that :data:`VARIABLES` / :data:`ATTRIBUTES` do not
   describe, or a description of something the run no longer writes, fails the build.
+  ``<!-- claims: speed -->`` / ``<!-- claims: depth -->`` (the reproduction's claim table of
+  one design), ``<!-- claims: records -->`` and ``<!-- claims: seeds -->`` (what the
+  committed records hold, their seed check) are rendered from ``docs/reproduction/claims.toml``,
+  which ``docs/reproduction/claims.py`` writes from the records.
 """
 
 from __future__ import annotations
@@ -24,6 +28,10 @@ from pathlib import Path
 from typing import Any
 
 OPTIONAL_PAGES = ("timestep.md", "rft.md", "dynamics.md")
+#: The reproduction's claims, written by docs/reproduction/claims.py from the records.
+CLAIMS_FILE = Path(__file__).resolve().parent.parent / "reproduction" / "claims.toml"
+CLAIMS_MARKER = re.compile(r"<!-- claims: (\w+) -->")
+FIGURE = re.compile(r"\d+")
 #: A Sphinx cross-reference role in a docstring (``:class:`RunConfig```), shown as code.
 ROLE = re.compile(r":(?:class|func|meth|mod|attr|data|exc|obj):`~?([^`]+)`")
 #: The same role once mkdocstrings has rendered the docstring to HTML.
@@ -199,6 +207,11 @@ def on_page_markdown(markdown: str, page: Any, **kwargs: Any) -> str:
     ):
         if marker in markdown:
             markdown = markdown.replace(marker, build())
+    if CLAIMS_MARKER.search(markdown):
+        depth = page.file.src_uri.count("/") if page is not None else 0
+        markdown = CLAIMS_MARKER.sub(
+            lambda m: claims_markdown(m.group(1), base="../" * depth), markdown
+        )
     return markdown
 
 
@@ -362,4 +375,70 @@ def result_tables() -> str:
         out.append(f"| {_code(key)} | {_cell(unit)} | {_cell(meaning)} |")
     sizes = ", ".join(f"{k} = {v}" for k, v in ds.sizes.items())
     out += ["", f"*Generated from a real run of {TINY_RUN['grains']} grains ({sizes}).*"]
+    return "\n".join(out)
+
+
+# ------------------------------------------------------------------ reproduction claims
+def _figure_links(figures: str, record: str, base: str) -> str:
+    """The paper's figure numbers, each linked to our drawing of it where the record has one."""
+    docs = CLAIMS_FILE.parent.parent
+
+    def link(m: re.Match[str]) -> str:
+        png = f"{record}/fig{int(m.group(0)):02d}.png"
+        return f"[{m.group(0)}]({base}{png})" if (docs / png).is_file() else m.group(0)
+
+    return FIGURE.sub(link, figures)
+
+
+def claims_markdown(what: str, path: Path | None = None, base: str = "") -> str:
+    """Markdown for ``<!-- claims: WHAT -->``: the claim table of a design (``speed``,
+    ``depth``), the records' sizes (``records``) or their seed check (``seeds``), from the
+    claims file. Links to figures are relative to the docs folder, prefixed by ``base``."""
+    import tomllib
+
+    path = path or CLAIMS_FILE
+    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    records = {r["design"]: r for r in doc["record"]}
+    if what == "records":
+        out = [
+            "| design | runs | seeds | cells | files | record | averaged.nc | runs.csv |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in doc["record"]:
+            out.append(
+                f"| {r['design']} | {r['runs']} | {len(r['seeds'])} | {r['cells']} | "
+                f"{r['files']} | {r['bytes'] / 1e6:.1f} MB | "
+                f"{r['averaged_nc_bytes'] / 1e6:.1f} MB | {r['runs_csv_bytes'] / 1e3:.0f} kB |"
+            )
+        return "\n".join(out)
+    if what == "seeds":
+        out = [
+            "| design | series | cells | degrees of freedom | seed scatter / time errors | "
+            "cells beyond chi²/dof 4 |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in doc["seed_check"]:
+            out.append(
+                f"| {r['design']} | {r['series']} | {r['cells']} | {r['dof']} | "
+                f"{r['scatter_ratio']:.2f} | {r['cells_beyond']} |"
+            )
+        return "\n".join(out)
+    if what not in records:
+        raise ValueError(f"<!-- claims: {what} -->: no such design or table in {path.name}")
+    record = records[what]["path"].removeprefix("docs/")
+    claims = [c for c in doc["claim"] if c["design"] == what]
+    out = [
+        "| paper's fig. | claim | the paper's value | ours (five-seed record) | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    counts: dict[str, int] = {}
+    for c in claims:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+        verdict = f"**{c['verdict']}**" + (f": {_cell(c['reason'])}" if c["reason"] else "")
+        out.append(
+            f"| {_figure_links(c['figures'], record, base)} | {_cell(c['claim'])} | "
+            f"{_cell(c['paper']) or '-'} | {_cell(c['ours'])} | {verdict} |"
+        )
+    tally = ", ".join(f"{n} {v}" for v, n in counts.items())
+    out += ["", f"*{len(claims)} claims: {tally}. Generated from `docs/reproduction/claims.toml`.*"]
     return "\n".join(out)

@@ -5,7 +5,6 @@ a study mixing numerical settings is refused with the mix listed."""
 from __future__ import annotations
 
 import math
-import re
 import shutil
 import warnings
 from pathlib import Path
@@ -354,37 +353,11 @@ def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> No
         rec.export_study(other, record, merge=True)
 
 
-SECTIONS = {"depth": "## Full scale, depth design", "speed": "## Full scale, speed design"}
-THREE_DECIMALS = re.compile(r"(?<![\d.])-?\d+\.\d{3}(?!\d)")
-
-
-def _three_decimal_numbers(text: str) -> set[str]:
-    """Numbers written with three decimals (the N and SE values the numbers scripts print),
-    signs kept but "+" dropped, and ranges such as 0.034-0.070 read as two numbers."""
-    return set(THREE_DECIMALS.findall(re.sub(r"(\d)-(?=[\d.])", r"\1 ", text).replace("+", "")))
-
-
-def _section(design: str) -> str:
-    """The full-scale section of docs/reproduction.md for ``design``."""
-    page = (COMMITTED.parent / "reproduction.md").read_text()
-    return page.split("\n" + SECTIONS[design], 1)[1].split("\n## ", 1)[0]
-
-
-def _claim_table_rows(section: str) -> str:
-    """The table rows under the section's "### The claims at full scale" heading."""
-    claims = section.split("\n### The claims at full scale", 1)[1].split("\n### ", 1)[0]
-    return "\n".join(row for row in claims.splitlines() if row.startswith("|"))
-
-
 @pytest.mark.parametrize("design", ["depth", "speed"])
 def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -> None:
-    """docs/reproduction/{depth,speed}_numbers.py print the numbers each section quotes, from
-    the committed record alone; they must keep running as the records grow. Each
-    three-decimal number in the rows of the section's claim table must be one the script
-    prints from the committed record, from which both tables are written. It is a membership
-    check: a number left behind when the record grows by a seed, or mistyped, fails unless it
-    equals some other printed number (at four seeds, 18 of the 85 in the speed table of three
-    seeds fail; a one-digit slip of 0.163 passes, 0.164 being printed elsewhere)."""
+    """docs/reproduction/{depth,speed}_numbers.py print the wider set of numbers (every curve,
+    every fit) the claims rest on, from the committed record alone; they must keep running as
+    the records grow."""
     import runpy
 
     record = COMMITTED / f"paper-{design}-full"
@@ -400,10 +373,86 @@ def test_the_record_numbers_scripts_read_the_committed_records(design, capsys) -
     if design == "speed":
         assert "against the mean of seeds" in text
 
-    quoted = _three_decimal_numbers(_claim_table_rows(_section(design)))
-    assert len(quoted) > 50, "the claim table was not found"
-    missing = sorted(quoted - _three_decimal_numbers(text))
-    assert not missing, f"the claim table quotes numbers not on its record: {missing}"
+
+@pytest.fixture(scope="module")
+def claims():
+    """docs/reproduction/claims.py, the claims it computes afresh from the committed records,
+    and the committed claims.toml as tomllib reads it."""
+    import runpy
+    import tomllib
+
+    records = (COMMITTED / "paper-speed-full", COMMITTED / "paper-depth-full")
+    if not all((path / "runs.csv").exists() for path in records):
+        pytest.skip("the full-scale records are not committed")
+    script = runpy.run_path(str(COMMITTED / "claims.py"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        fresh = script["build"]()
+    written = tomllib.loads((COMMITTED / "claims.toml").read_text(encoding="utf-8"))
+    return script, fresh, written
+
+
+def test_the_claims_file_is_the_committed_records(claims) -> None:
+    """Every number of docs/reproduction/claims.toml, recomputed from the committed records
+    with the same functions, agrees within the precision written there; the texts, the
+    verdicts and the record facts (runs, seeds, file sizes) are those the script writes, and
+    each claim's "ours" text is filled from its own numbers."""
+    script, fresh, written = claims
+    assert script["differences"](written, fresh) == []
+    ids = [c["id"] for c in written["claim"]]
+    assert len(ids) == len(set(ids)) >= 20
+    assert {c["design"] for c in written["claim"]} == {"speed", "depth"}
+    assert {c["verdict"] for c in written["claim"]} <= set(script["VERDICTS"])
+    for c in written["claim"]:
+        assert c["figures"] and c["claim"] and c["ours"] and c["number"], c["id"]
+        for n in c["number"]:
+            assert n["how"] and isinstance(n["digits"], int), (c["id"], n["name"])
+    records = {r["design"]: r for r in written["record"]}
+    for design, r in records.items():
+        runs = pd.read_csv(COMMITTED / f"paper-{design}-full" / "runs.csv")
+        assert r["runs"] == len(runs) and r["seeds"] == sorted(runs["seed"].unique().tolist())
+    # what the script writes reads back as what it computed
+    import tomllib
+
+    assert script["differences"](tomllib.loads(script["to_toml"](fresh)), fresh) == []
+
+
+def test_a_wrong_number_in_the_claims_file_fails(claims) -> None:
+    """One unit off in the last written digit of a number, of its error, a stale "ours" text,
+    another verdict, a missing claim or a wrong run count: each is reported."""
+    import copy
+
+    script, fresh, written = claims
+    differences = script["differences"]
+
+    def changed(edit) -> list[str]:
+        doc = copy.deepcopy(written)
+        edit(doc)
+        return differences(doc, fresh)
+
+    def bump(key: str):
+        def edit(doc) -> None:
+            for claim in doc["claim"]:
+                for n in claim["number"]:
+                    if n.get(key) is not None and n["digits"] > 0:
+                        n[key] += 10.0 ** -n["digits"]
+                        return
+
+        return edit
+
+    first = written["claim"][0]
+    other = "partly" if first["verdict"] != "partly" else "reproduced"
+    ratio = written["seed_check"][0]["scatter_ratio"]
+    assert any("(record)" in p for p in changed(bump("value")))
+    assert any("error" in p for p in changed(bump("err")))
+    assert changed(lambda d: d["claim"][0].update(ours=first["ours"] + " (edited)")) == [
+        f"{first['id']}.ours is not filled from its numbers"
+    ]
+    assert any(".verdict" in p for p in changed(lambda d: d["claim"][0].update(verdict=other)))
+    assert any("claim ids" in p for p in changed(lambda d: d["claim"].pop()))
+    assert any("record facts" in p for p in changed(lambda d: d["record"][0].update(runs=1)))
+    bumped = changed(lambda d: d["seed_check"][0].update(scatter_ratio=ratio + 0.01))
+    assert any("scatter_ratio" in p for p in bumped)
 
 
 def test_the_last_seed_gap_counts_cells_beyond_two_combined_errors() -> None:
