@@ -68,6 +68,7 @@ path = "docs/reproduction/paper-speed-full"
 runs = 735
 seeds = [0, 1, 2, 3, 4]
 cells = 147
+cpu_core_hours = 32.5
 averaged_nc_bytes = 9801208
 runs_csv_bytes = 177606
 files = 48
@@ -79,7 +80,8 @@ series = "lift"
 cells = 147
 dof = 588
 scatter_ratio = 1.04
-cells_beyond = 3
+cells_beyond = 1
+tail = ["half circle 41.2 cm/s 7.5 cm (10.1)"]
 
 [[claim]]
 id = "speed-a"
@@ -130,10 +132,11 @@ def test_claim_tables_are_rendered_from_the_claims_file(hooks, tmp_path) -> None
     assert "(../reproduction/paper-speed-full/fig08.png)" in hooks.claims_markdown(
         "speed", path, base="../"
     )
-    assert "| speed | 735 | 5 | 147 | 48 | 17.1 MB | 9.8 MB | 178 kB |" in hooks.claims_markdown(
-        "records", path
+    records = hooks.claims_markdown("records", path)
+    assert "| speed | 735 | 5 | 147 | 32.5 | 48 | 17.1 MB | 9.8 MB | 178 kB |" in records
+    assert "| speed | lift | 147 | 588 | 1.04 | 1: half circle 41.2 cm/s 7.5 cm (10.1) |" in (
+        hooks.claims_markdown("seeds", path)
     )
-    assert "| speed | lift | 147 | 588 | 1.04 | 3 |" in hooks.claims_markdown("seeds", path)
     with pytest.raises(ValueError, match="no such design"):
         hooks.claims_markdown("depth", path)
 

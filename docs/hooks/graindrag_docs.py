@@ -401,12 +401,14 @@ def claims_markdown(what: str, path: Path | None = None, base: str = "") -> str:
     records = {r["design"]: r for r in doc["record"]}
     if what == "records":
         out = [
-            "| design | runs | seeds | cells | files | record | averaged.nc | runs.csv |",
-            "|---|---|---|---|---|---|---|---|",
+            "| design | runs | seeds | cells | CPU core-hours | files | record | averaged.nc | "
+            "runs.csv |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in doc["record"]:
             out.append(
                 f"| {r['design']} | {r['runs']} | {len(r['seeds'])} | {r['cells']} | "
+                f"{r['cpu_core_hours']:.1f} | "
                 f"{r['files']} | {r['bytes'] / 1e6:.1f} MB | "
                 f"{r['averaged_nc_bytes'] / 1e6:.1f} MB | {r['runs_csv_bytes'] / 1e3:.0f} kB |"
             )
@@ -418,9 +420,12 @@ def claims_markdown(what: str, path: Path | None = None, base: str = "") -> str:
             "|---|---|---|---|---|---|",
         ]
         for r in doc["seed_check"]:
+            tail = "; ".join(r.get("tail", []))
             out.append(
                 f"| {r['design']} | {r['series']} | {r['cells']} | {r['dof']} | "
-                f"{r['scatter_ratio']:.2f} | {r['cells_beyond']} |"
+                f"{r['scatter_ratio']:.2f} | {r['cells_beyond']}"
+                + (f": {_cell(tail)}" if tail else "")
+                + " |"
             )
         return "\n".join(out)
     if what not in records:

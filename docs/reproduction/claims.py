@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from graindrag.study import analysis as an
@@ -1038,6 +1039,7 @@ def record_facts(design: str, r: Record) -> dict[str, Any]:
     """What a record holds: runs, seeds, cells, and the bytes of its files."""
     seeds = [int(s) for s in r.ds["seed"].values if r.ds["drag_mean"].sel(seed=s).count() > 0]
     files = sorted(p for p in r.path.iterdir() if p.is_file())
+    runs = pd.read_csv(r.path / "runs.csv")
     return {
         "design": design,
         "path": f"docs/reproduction/{r.path.name}",
@@ -1046,6 +1048,7 @@ def record_facts(design: str, r: Record) -> dict[str, Any]:
         "cells": int((r.avg["n_seeds"] > 0).sum()),
         "averaged_nc_bytes": (r.path / "averaged.nc").stat().st_size,
         "runs_csv_bytes": (r.path / "runs.csv").stat().st_size,
+        "cpu_core_hours": round(float(runs["cpu_s"].sum()) / 3600, 1),
         "files": len(files),
         "bytes": sum(p.stat().st_size for p in files),
     }
@@ -1053,18 +1056,27 @@ def record_facts(design: str, r: Record) -> dict[str, Any]:
 
 def seed_rows(design: str, r: Record) -> list[dict[str, Any]]:
     """The seed check of ``graindrag report`` (drag, lift, contacts): the seeds' scatter in
-    units of the runs' time errors, and the cells beyond chi2/dof 4."""
+    units of the runs' time errors, and the cells whose chi2/dof exceeds
+    ``SEED_TAIL_CHI2_RED`` (4), the worst first."""
     table = an.seed_consistency_table(r.ds)
+    check = an.seed_consistency(r.ds)
     rows = []
     for _, row in table[table["series"].isin(["drag", "lift", "contacts"])].iterrows():
+        s = str(row["series"])
+        ratio = (check[f"{s}_chi2"] / check[f"{s}_dof"]).stack(cell=("shape", "speed", "depth"))
+        tail = ratio[ratio > an.SEED_TAIL_CHI2_RED].sortby(lambda x: -x)
         rows.append(
             {
                 "design": design,
-                "series": str(row["series"]),
+                "series": s,
                 "cells": int(row["cells"]),
                 "dof": int(row["dof"]),
                 "scatter_ratio": float(row["scatter_ratio"]),
                 "cells_beyond": int(row["cells_beyond_2"]),
+                "tail": [
+                    f"{shape.replace('_', ' ')} {v * 100:g} cm/s {d * 100:g} cm ({float(x):.1f})"
+                    for (shape, v, d), x in zip(tail["cell"].values, tail.values, strict=True)
+                ],
             }
         )
     return rows

@@ -1,13 +1,14 @@
-"""Every number the depth section of docs/reproduction.md quotes, from the committed record.
+"""The depth design's numbers, from the committed record: every curve, fit and feature.
 
     python docs/reproduction/depth_numbers.py [RECORD_DIR]   # default: paper-depth-full
 
-Prints them row by row of the claims table (the row's first words in brackets), so that the
-text can be checked against the record, and rewritten when the record grows by a seed. It
-reads only the compact record (runs.csv, averaged.nc) through graindrag's own analysis
-functions: the fits are :func:`~graindrag.study.analysis.linear_fit` weighted by the error
-bars ``X_err``, the extrema :func:`~graindrag.study.analysis.curve_extremum` (the vertex of
-the parabola through the extreme point and its neighbours), the sign changes
+The wider set of numbers that the depth claims of ``claims.toml`` (written by ``claims.py``)
+rest on, printed claim by claim (the claim's first words in brackets), for reading and for
+rewriting a verdict when the record grows by a seed. It reads only the compact record
+(runs.csv, averaged.nc) through graindrag's own analysis functions: the fits are
+:func:`~graindrag.study.analysis.linear_fit` weighted by the error bars ``X_err``, the
+extrema :func:`~graindrag.study.analysis.curve_extremum` (the vertex of the parabola through
+the extreme point and its neighbours), the sign changes
 :func:`~graindrag.study.analysis.sign_change` at 2 error bars. "SE" counts are |value| /
 ``X_err``; "seed s" values are the averages of that seed's runs alone.
 """

@@ -1,6 +1,9 @@
-"""Every number the speed section of docs/reproduction.md quotes, from the committed record.
+"""The speed design's numbers, from the committed record: every curve, fit and onset.
 
     python docs/reproduction/speed_numbers.py [RECORD_DIR]   # default: paper-speed-full
+
+The wider set of numbers that the speed claims of ``claims.toml`` (written by ``claims.py``)
+rest on, printed for reading and for rewriting a verdict when the record grows by a seed.
 
 The speed design's companion of ``depth_numbers.py`` (same conventions: weighted fits of
 :mod:`graindrag.study.analysis` with sigma = ``X_err``, extrema as parabola vertices, sign

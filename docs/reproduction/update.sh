@@ -4,8 +4,9 @@
 # from that record alone (fig02 ... fig25 and the Froude versions *_fr, PNG only; not those of
 # the snapshot figures 16 and 19, which have no speed axis). It exports with --merge: the
 # runs of the committed record that the study no longer holds are kept (a study holding them
-# all is exported alone), so a study swept on a fresh machine adds its seeds. Nothing else:
-# no runs are started, nothing is committed.
+# all is exported alone), so a study of new seeds alone adds them. Nothing else: no runs are
+# started, nothing is committed. Then `python docs/reproduction/claims.py` rewrites
+# claims.toml from the refreshed records.
 #
 #   docs/reproduction/update.sh [SPEED_STUDY_DIR [DEPTH_STUDY_DIR]]
 #
