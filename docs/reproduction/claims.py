@@ -807,8 +807,8 @@ def depth_claims(r: Record) -> Iterator[Claim]:
         "depth-half-165-window",
         "depth",
         "12",
-        "The half circle at 164.8 cm/s, the design's third speed (in the paper's data, not its "
-        "text).",
+        "The half circle's lift at 164.8 cm/s, the depth design's third speed: in the paper's "
+        "data, not discussed in its text.",
         "",
         "positive lift from {w_from} to {w_to} cm (rising through zero at {w_zero} cm), up to "
         "{w_max} N at {w_max_at} cm; negative above",
