@@ -84,6 +84,16 @@ cells_beyond = 1
 tail = ["half circle 41.2 cm/s 7.5 cm (10.1)"]
 
 [[claim]]
+id = "speed-b"
+design = "speed"
+figures = "3-5"
+claim = "The drag is quadratic."
+paper = ""
+ours = "n = 1.88 ± 0.05"
+verdict = "partly"
+reason = ""
+
+[[claim]]
 id = "speed-a"
 design = "speed"
 figures = "8, 99"
@@ -99,16 +109,6 @@ value = 51
 digits = 0
 unit = ""
 how = "count"
-
-[[claim]]
-id = "speed-b"
-design = "speed"
-figures = "3-5"
-claim = "The drag is quadratic."
-paper = ""
-ours = "n = 1.88 ± 0.05"
-verdict = "partly"
-reason = ""
 """
 
 
@@ -121,12 +121,12 @@ def test_claim_tables_are_rendered_from_the_claims_file(hooks, tmp_path) -> None
         "| paper's fig. | claim | the paper's value | ours (five-seed record) | verdict |"
     )
     # our figure linked where the record has it, plain where not; cells escaped
-    assert rows[2] == (
+    assert rows[3] == (
         "| [8](reproduction/paper-speed-full/fig08.png), 99 | The lift is positive \\| always. | "
         "always positive | positive at 51 of 51 points, a &gt; b | **reproduced**: every point |"
     )
-    assert rows[3].startswith("| [3](reproduction/paper-speed-full/fig03.png)-[5](")
-    assert rows[3].endswith("| The drag is quadratic. | - | n = 1.88 ± 0.05 | **partly** |")
+    assert rows[2].startswith("| [3](reproduction/paper-speed-full/fig03.png)-[5](")
+    assert rows[2].endswith("| The drag is quadratic. | - | n = 1.88 ± 0.05 | **partly** |")
     assert "*2 claims: 1 reproduced, 1 partly." in text
     # a page one folder down links one folder up
     assert "(../reproduction/paper-speed-full/fig08.png)" in hooks.claims_markdown(

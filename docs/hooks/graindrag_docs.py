@@ -444,6 +444,8 @@ def claims_markdown(what: str, path: Path | None = None, base: str = "") -> str:
             f"| {_figure_links(c['figures'], record, base)} | {_cell(c['claim'])} | "
             f"{_cell(c['paper']) or '-'} | {_cell(c['ours'])} | {verdict} |"
         )
-    tally = ", ".join(f"{n} {v}" for v, n in counts.items())
+    order = ("reproduced", "partly", "not reproduced", "new")
+    ranked = [v for v in order if v in counts] + sorted(set(counts) - set(order))
+    tally = ", ".join(f"{counts[v]} {v}" for v in ranked)
     out += ["", f"*{len(claims)} claims: {tally}. Generated from `docs/reproduction/claims.toml`.*"]
     return "\n".join(out)
