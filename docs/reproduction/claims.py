@@ -465,7 +465,7 @@ def speed_claims(r: Record) -> Iterator[Claim]:
         "13, 14",
         "The lift profile is larger below than above the circle and not symmetric about the "
         "leading point; at high speed all force is on the leading side.",
-        "",
+        "forces within -π/2 < φ < π/2 at high speed",
         "circle at 15 cm: largest bin of L(φ) below ≥ {prof_below} N, above ≤ {prof_above} N, at "
         "every speed; the leading half holds {lead_10.3} % of the contacts at 10.3 cm/s, "
         "{lead_82.4} % at 82.4 and {lead_309} % at 309 cm/s",
@@ -970,7 +970,7 @@ def depth_claims(r: Record) -> Iterator[Claim]:
         "21, 22",
         "Flow detachment is suppressed deep at intermediate speed: contacts only on the "
         "leading side at low D, all round for deep intruders.",
-        "",
+        "shown at 168 cm/s (inset of Fig. 22)",
         "circle at 164.8 cm/s: rear-half share of the contacts ≤ {rear_sh} to 15 cm, "
         "{rear_deep} at 37.5 cm (wake density {wk165_375±}); at 247.2 cm/s ≤ {rear_247} at "
         "every depth",
@@ -1022,7 +1022,7 @@ def depth_claims(r: Record) -> Iterator[Claim]:
         "23, 24",
         "The circle's bottom lift is linear in D at every speed; its top lift is linear only at "
         "247 cm/s; the top contacts grow fast at low D, slowly deeper.",
-        "",
+        "top lift one line only at 247 cm/s",
         "bottom lift slope {bot62±} / {bot165±} / {bot247±} N/m at 61.8 / 164.8 / 247.2 cm/s "
         "(chi²/dof {bot62_chi} / {bot165_chi} / {bot247_chi}); top lift, one line: chi²/dof "
         "{top62_chi} / {top165_chi} / {top247_chi}; top contacts per m to 15 cm and beyond: "
