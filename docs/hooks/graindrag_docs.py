@@ -146,7 +146,7 @@ ATTRIBUTES: dict[str, tuple[str, str]] = {
         "older checkpoint)",
     ),
     "output": ("", "the path the file was written to"),
-    "motion": ("", "drag.motion: velocity, force, spring or free"),
+    "motion": ("", "drag.motion: one of the registered motion modes (see the mode table)"),
     "direction": ("rad", "drag.direction gamma: the prescribed velocity is V (cos g, sin g)"),
     "x_intruder": ("m", "intruder reference point x at the end of the run"),
     "y_intruder": ("m", "intruder reference point y at the end of the run"),
@@ -261,6 +261,9 @@ def _bounds(field: Any) -> str:
     literal = [a for a in typing.get_args(field.annotation) if isinstance(a, str)]
     if typing.get_origin(field.annotation) is typing.Literal:
         literal = list(typing.get_args(field.annotation))
+    for meta in field.metadata:
+        if callable(getattr(meta, "allowed", None)):  # a registry's names (config.Registered)
+            literal = list(meta.allowed())
     if literal:
         parts.append(" or ".join(repr(v) for v in literal))
     return ", ".join(parts)
@@ -303,14 +306,27 @@ def cli_tables() -> str:
     from graindrag.cli import app
 
     group = typer.main.get_command(app)
-    ctx = click.Context(group)
-    out = []
-    for name in group.list_commands(ctx):
-        cmd = group.get_command(ctx, name)
+    out: list[str] = []
+
+    def commands(grp: Any, prefix: str) -> list[tuple[str, Any]]:
+        ctx = click.Context(grp)
+        found = []
+        for name in grp.list_commands(ctx):
+            cmd = grp.get_command(ctx, name)
+            if hasattr(cmd, "list_commands"):  # a sub-app (graindrag rft ...)
+                found += commands(cmd, f"{prefix}{name} ")
+            else:
+                found.append((f"{prefix}{name}", cmd))
+        return found
+
+    for name, cmd in commands(group, ""):
         out += [f"### `graindrag {name}`", "", _cell(cmd.help or "").split("  ")[0], ""]
         out += ["| argument / flag | default | help |", "|---|---|---|"]
         for p in cmd.params:
-            if isinstance(p, click.Argument):
+            if getattr(p, "hidden", False):  # deprecated spellings kept for one release
+                continue
+            # typer may bundle its own click, so ask the parameter, not isinstance
+            if getattr(p, "param_type_name", "") == "argument":
                 flag = p.name.upper()
             else:
                 flag = ", ".join(p.opts + p.secondary_opts)

@@ -31,9 +31,9 @@ for pair in "paper-speed-full=$speed" "paper-depth-full=$depth"; do
         continue
     fi
     out="$here/$name"
-    "${cmd[@]}" export-study "$study" --out "$out" --merge "${opts[@]}"
-    "${cmd[@]}" figures "$out" --out "$out"
-    "${cmd[@]}" figures "$out" --vs fr --out "$out"
+    "${cmd[@]}" export-study "$study" --out-dir "$out" --merge "${opts[@]}"
+    "${cmd[@]}" figures "$out" --out-dir "$out"
+    "${cmd[@]}" figures "$out" --vs fr --out-dir "$out"
     rm -f "$out"/fig*.pdf  # PNGs are committed; the PDFs of snapshots run to megabytes
     # the snapshot figures have no speed axis: their Froude versions are the same pictures
     rm -f "$out"/fig16_fr.png "$out"/fig19_fr.png
