@@ -12,22 +12,12 @@ from __future__ import annotations
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from .kernels.layout import OK
+from .kernels.system import SystemArrays
 from .simulation import Simulation, SimulationBlowup
-
-
-def _system(sim: Simulation):  # -> SystemArrays (import deferred: needs numba-cuda)
-    from .kernels.cuda import SystemArrays
-
-    s = sim.state
-    return SystemArrays(
-        s.dyn, s.prop, sim.frc, s.ids, sim.prims, sim.ist, sim.cp, sim.opt, sim.par, sim.acc,
-        sim.faces, sim.prof, sim.stats, sim.diag,
-    )  # fmt: skip
 
 
 def run_batch(
@@ -65,7 +55,7 @@ def run_batch(
         if not todo.any():
             break
         init = np.array([sim._fresh and todo[k] > 0 for k, sim in enumerate(sims)])
-        eng = BatchEngine([_system(sim) for sim in sims])
+        eng = BatchEngine([sim.arrays() for sim in sims])
         status, done = eng.advance(todo, init)
         eng.download()
         for k, sim in enumerate(sims):
@@ -127,9 +117,11 @@ class Broker:
             self._live -= 1
             self._run_if_complete()
 
-    def advance(self, *args: Any) -> tuple[int, int, np.ndarray]:
+    def advance(
+        self, arrays: SystemArrays, nsteps: int, init: bool
+    ) -> tuple[int, int, np.ndarray]:
         """:func:`graindrag.kernels.cuda.advance`, batched with the other threads' calls."""
-        req = _Request(args)
+        req = _Request(arrays, int(nsteps), bool(init))
         with self._cond:
             self._pending.append(req)
             self._run_if_complete()
@@ -145,21 +137,15 @@ class Broker:
             return
         batch, self._pending = self._pending, []
         try:
-            from .kernels.cuda import BatchEngine, SystemArrays
+            from .kernels.cuda import BatchEngine
 
-            systems = []
-            for r in batch:
-                (dyn, prop, _gr, frc, ids, _ref, _pairs, _seg, _buf, prims, ist, cp, opt, par,
-                 acc, faces, prof, stats, diag) = r.args[:19]  # fmt: skip
-                systems.append(SystemArrays(dyn, prop, frc, ids, prims, ist, cp, opt, par, acc,
-                                            faces, prof, stats, diag))  # fmt: skip
-            eng = BatchEngine(systems)
+            eng = BatchEngine([r.arrays for r in batch])
             status, done = eng.advance(
-                np.array([r.args[19] for r in batch]), np.array([r.args[20] for r in batch])
+                np.array([r.nsteps for r in batch]), np.array([r.init for r in batch])
             )
             eng.download()
             for k, r in enumerate(batch):
-                r.result = (int(status[k]), int(done[k]), r.args[6])
+                r.result = (int(status[k]), int(done[k]), r.arrays.pairs)
             self.batches += 1
             self.largest = max(self.largest, len(batch))
         except BaseException as exc:  # every waiting thread gets the error
@@ -172,7 +158,9 @@ class Broker:
 
 @dataclass
 class _Request:
-    args: tuple[Any, ...]
+    arrays: SystemArrays
+    nsteps: int
+    init: bool
     finished: bool = False
     result: tuple[int, int, np.ndarray] | None = None
     error: BaseException | None = None
@@ -181,12 +169,12 @@ class _Request:
 _ROUTE = threading.local()
 
 
-def routed_advance(*args: Any) -> tuple[int, int, np.ndarray]:
+def routed_advance(arrays: SystemArrays, nsteps: int, init: bool) -> tuple[int, int, np.ndarray]:
     """The cuda engine call of a Simulation: through the thread's :class:`Broker` if it joined
     one, else alone."""
     broker = getattr(_ROUTE, "broker", None)
     if broker is not None:
-        return broker.advance(*args)
+        return broker.advance(arrays, nsteps, init)
     from .kernels.cuda import advance
 
-    return advance(*args)
+    return advance(arrays, nsteps, init)

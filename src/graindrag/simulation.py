@@ -61,6 +61,7 @@ from .kernels.layout import (
     X,
     Y,
 )
+from .kernels.system import SystemArrays
 from .motion import Motion
 from .physics import hertz_contact_time
 from .state import GrainState
@@ -331,35 +332,24 @@ class Simulation:
                     obs.callback(self)
                     obs.next_step += obs.every
 
+    def arrays(self) -> SystemArrays:
+        """The engine's view of this system: the arrays it owns, in one named tuple.
+
+        The fields are the simulation's own arrays (no copies): the engines update them in
+        place.
+        """
+        s = self.state
+        return SystemArrays(
+            s.dyn, s.prop, self.rows, self.fz, self.frc, s.ids, self.ref, self.pairs, self.seg,
+            self.buf, self.prims, self.ist, self.cp, self.opt, self.par, self.acc, self.faces,
+            self.prof, self.stats, self.diag, self.mpar,
+        )  # fmt: skip
+
     def _advance(self, nsteps: int) -> None:
         numba.set_num_threads(self.threads)
         init = self._fresh
         self._fresh = False
-        status, done, self.pairs = self._engine_advance(
-            self.state.dyn,
-            self.state.prop,
-            self.rows,
-            self.fz,
-            self.frc,
-            self.state.ids,
-            self.ref,
-            self.pairs,
-            self.seg,
-            self.buf,
-            self.prims,
-            self.ist,
-            self.cp,
-            self.opt,
-            self.par,
-            self.acc,
-            self.faces,
-            self.prof,
-            self.stats,
-            self.diag,
-            nsteps,
-            init,
-            self.mpar,
-        )
+        status, done, self.pairs = self._engine_advance(self.arrays(), nsteps, init)
         self.step += done
         self.time = self.step * self.dt  # not a running sum: independent of how runs split
         if status != OK:

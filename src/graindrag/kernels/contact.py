@@ -28,7 +28,11 @@ Named options the paper leaves open (documented in ``graindrag.config``):
   friction near ``v_t -> 0``.
 
 Flat walls and the intruder are bodies of infinite mass that do not spin; for them the grain's
-lever arm is the distance from its centre to the contact point, ``R_i - delta``.
+lever arm is the distance from its centre to the contact point, ``R_i - delta``
+(:func:`body_contact`).
+
+Every function here is an ``njit`` helper inlined into its callers; the CUDA engine compiles
+the same Python functions for the device (:func:`graindrag.kernels.cuda.device.device`).
 """
 
 from __future__ import annotations
@@ -85,3 +89,20 @@ def tangential_force(fn: float, vt: float, mu: float, gamma_t: float, model: int
 def hertz_energy(delta: float, kappa: float) -> float:
     """Elastic energy stored in a Hertz contact: integral of kappa*delta^(3/2)."""
     return 0.4 * kappa * delta * delta * math.sqrt(delta)
+
+
+@nb.njit(cache=True, inline="always")
+def body_contact(delta, nx, ny, vrx, vry, w, lever, cp, row, clamp, model):
+    """Force (fx, fy), torque and signed normal force of a contact with an infinite body.
+
+    ``(nx, ny)`` points from the body to the grain centre; ``(vrx, vry)`` is the grain velocity
+    relative to the body's surface; ``lever`` the distance from grain centre to contact;
+    ``cp[row]`` the contact parameters of the pair type (GRAIN_WALL, GRAIN_INTRUDER).
+    """
+    vn = vrx * nx + vry * ny
+    tx = -ny
+    ty = nx
+    vt = vrx * tx + vry * ty - lever * w
+    fn = normal_force(delta, vn, cp[row, KAPPA], cp[row, SIGMA], clamp)
+    ft = tangential_force(fn, vt, cp[row, MU], cp[row, GAMMA_T], model)
+    return fn * nx + ft * tx, fn * ny + ft * ty, -lever * ft, fn

@@ -21,42 +21,27 @@ Velocities are synchronised with positions at the end of each :func:`advance` ca
 enters as an acceleration, so ``frc`` holds contact forces only. Inside a call the loop works
 on per-grain rows ``gr`` (``layout.G_X`` ...: one 64-byte cache line per grain), copied from
 ``dyn``/``prop`` at the start and back at the end.
+
+The per-contact and per-grain arithmetic is not written here but in helpers that the CUDA
+engine compiles for the device as well: the pair kinematics (:mod:`.pair`), the walls
+(:mod:`.walls`), the intruder contacts and their measurements (:mod:`.body`), and the
+Verlet passes (:mod:`.verlet`). The engine takes the system as one
+:class:`.system.SystemArrays`.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numba as nb
 import numpy as np
 
 from . import farfield
-from .contact import (
-    GAMMA_T,
-    GRAIN_GRAIN,
-    GRAIN_INTRUDER,
-    GRAIN_WALL,
-    KAPPA,
-    MU,
-    SIGMA,
-    normal_force,
-    tangential_force,
-)
+from .body import intruder_forces
+from .contact import body_contact as _body_contact  # noqa: F401 (old name, kept for callers)
 from .diagnostics import worst_overlap
-from .geometry import closest_point
-from .layout import (
-    A_FX,
-    A_FX_BOT,
-    A_FX_TOP,
-    A_FY,
-    A_FY_BOT,
-    A_FY_TOP,
-    A_N,
-    A_N_BOT,
-    A_N_TOP,
+from .layout import (  # noqa: F401 (PAR_*, OPT_*: re-exported, the engine's parameter names)
     A_STEPS,
-    A_TQ,
     D_I,
     D_J,
     D_STEP,
@@ -71,14 +56,7 @@ from .layout import (
     G_W,
     G_X,
     G_Y,
-    I_ANGLE,
     I_DISP0,
-    I_FX,
-    I_FY,
-    I_OMEGA,
-    I_TQ,
-    I_VX,
-    I_VY,
     I_X,
     I_XREF,
     I_Y,
@@ -86,12 +64,29 @@ from .layout import (
     N_DYN,
     N_FZ,
     N_G,
+    N_OPT,
+    N_PAR,
     NONFINITE,
     OK,
+    OPT_CLAMP,
+    OPT_FRICTION,
+    OPT_FROZEN,
+    OPT_INTRUDER,
+    OPT_WALLS,
     OVERLAP_BLOWUP,
-    P_FX,
-    P_FY,
-    P_N,
+    PAR_DT,
+    PAR_FZ_EVERY,
+    PAR_FZ_RADIUS,
+    PAR_FZ_SPEED,
+    PAR_FZ_WAKE,
+    PAR_G,
+    PAR_IREACH,
+    PAR_ISKIN,
+    PAR_MAX_OVERLAP,
+    PAR_MAX_SPEED,
+    PAR_R_MAX,
+    PAR_SKIN,
+    PAR_WIDTH,
     S_CAPACITY,
     S_FREEZE_CHECKS,
     S_FREEZES,
@@ -107,404 +102,9 @@ from .layout import (
 )
 from .motion import intruder_first_half, intruder_second_half
 from .neighbors import build_intruder_list, chunk_bounds, rebuild_grain_list
-
-# Indices into the float64 run-parameter vector ``par``.
-PAR_DT = 0
-PAR_G = 1
-PAR_WIDTH = 2  # right wall at x = width (left wall at x = 0, floor at y = 0)
-PAR_SKIN = 3
-PAR_ISKIN = 4  # skin of the intruder candidate list
-PAR_R_MAX = 5
-PAR_IREACH = 6  # intruder bounding radius about its reference point
-PAR_MAX_OVERLAP = 7  # blow-up threshold: overlap / radius of the smaller body
-PAR_MAX_SPEED = 8  # blow-up threshold on grain speed (m/s)
-PAR_FZ_RADIUS = 9  # frozen far field: no frozen grain within this distance of the intruder
-PAR_FZ_SPEED = 10  # freeze below this speed
-PAR_FZ_WAKE = 11  # wake when the net force departs by this fraction of the load scale
-PAR_FZ_EVERY = 12  # steps between freeze checks
-N_PAR = 13
-
-# Indices into the int64 option vector ``opt``.
-OPT_CLAMP = 0  # 1: clamp attractive normal force at zero
-OPT_FRICTION = 1  # contact.COULOMB or contact.REGULARIZED
-OPT_WALLS = 2  # 1: walls present
-OPT_INTRUDER = 3  # 1: intruder present
-OPT_FROZEN = 4  # 1: frozen far field (kernels/farfield.py)
-N_OPT = 5
-
-
-@nb.njit(cache=True, inline="always")
-def _body_contact(delta, nx, ny, vrx, vry, w, lever, cp, row, clamp, model):
-    """Force (fx, fy), torque and signed normal force of a contact with an infinite body.
-
-    ``(nx, ny)`` points from the body to the grain centre; ``(vrx, vry)`` is the grain velocity
-    relative to the body's surface; ``lever`` the distance from grain centre to contact.
-    """
-    vn = vrx * nx + vry * ny
-    tx = -ny
-    ty = nx
-    vt = vrx * tx + vry * ty - lever * w
-    fn = normal_force(delta, vn, cp[row, KAPPA], cp[row, SIGMA], clamp)
-    ft = tangential_force(fn, vt, cp[row, MU], cp[row, GAMMA_T], model)
-    return fn * nx + ft * tx, fn * ny + ft * ty, -lever * ft, fn
-
-
-# Pairs per block of the force loop: the staging buffers of a block stay in L1.
-PAIR_BLOCK = 256
-# Floor of the squared centre distance: coincident centres get a zero (not NaN) normal.
-_TINY_R2 = 1e-300
-# Compiler settings of the pair loop. ``error_model="numpy"`` removes the division-by-zero
-# branch that blocks vectorisation; the fast-math flags allow FMA contraction and
-# reassociation but keep NaN/inf semantics (a blow-up must still show as NaN). Beware: a
-# jitted function that does not set ``fastmath`` inherits these flags when it is compiled as
-# a callee of the pair loop; anything but the contact law called from there must say
-# ``fastmath=False`` (the integrator must round the same everywhere, see _kicks_drift).
-_PAIR_JIT: dict[str, Any] = dict(
-    cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"}
-)
-
-
-@nb.njit(**_PAIR_JIT)
-def _pair_chunk(gr, frc, pairs, p0, p1, hi, lim, halo, cp, opt, par):
-    """Forces of the pairs ``p0:p1`` (first members below ``hi``); returns (band top, excess).
-
-    Each block of pairs is done in three loops: gather the pair data into small contiguous
-    buffers, evaluate the contact law on them (branch-free and contiguous, so it compiles to
-    SIMD; a listed pair not in contact gives exactly zero force), then scatter the forces.
-    Partners j >= hi go to ``halo`` instead of ``frc``; the band top counts those below
-    ``lim`` only (frozen partners, j >= nm, are folded by the boundary list).
-    """
-    clamp = opt[OPT_CLAMP] == 1
-    model = opt[OPT_FRICTION]
-    kappa = cp[GRAIN_GRAIN, KAPPA]
-    sigma = cp[GRAIN_GRAIN, SIGMA]
-    mu = cp[GRAIN_GRAIN, MU]
-    gamma_t = cp[GRAIN_GRAIN, GAMMA_T]
-    limit = par[PAR_MAX_OVERLAP]
-    fxa = frc[FX]
-    fya = frc[FY]
-    tqa = frc[TQ]
-    pi = pairs[0]
-    pj = pairs[1]
-    stage = np.empty((11, PAIR_BLOCK))
-    gdx = stage[0]
-    gdy = stage[1]
-    gri = stage[2]
-    grj = stage[3]
-    gvx = stage[4]
-    gvy = stage[5]
-    grw = stage[6]
-    bfx = stage[7]
-    bfy = stage[8]
-    blf = stage[9]
-    bex = stage[10]
-    top = hi
-    worst = -np.inf
-    for b0 in range(p0, p1, PAIR_BLOCK):
-        m = min(PAIR_BLOCK, p1 - b0)
-        for q in range(m):
-            i = pi[b0 + q]
-            j = pj[b0 + q]
-            gdx[q] = gr[i, G_X] - gr[j, G_X]
-            gdy[q] = gr[i, G_Y] - gr[j, G_Y]
-            gri[q] = gr[i, G_R]
-            grj[q] = gr[j, G_R]
-            gvx[q] = gr[i, G_VX] - gr[j, G_VX]
-            gvy[q] = gr[i, G_VY] - gr[j, G_VY]
-            grw[q] = gr[i, G_R] * gr[i, G_W] + gr[j, G_R] * gr[j, G_W]
-        for q in range(m):
-            dx = gdx[q]
-            dy = gdy[q]
-            s = gri[q] + grj[q]
-            r2 = max(dx * dx + dy * dy, _TINY_R2)
-            dist = math.sqrt(r2)
-            delta = max(s - dist, 0.0)
-            bex[q] = delta - limit * min(gri[q], grj[q])
-            # one division for both 1/dist and the lever-arm ratio dist/s
-            inv_ds = 1.0 / (dist * s)
-            inv = s * inv_ds
-            lever = r2 * inv_ds
-            nxp = dx * inv
-            nyp = dy * inv
-            vrx = gvx[q]
-            vry = gvy[q]
-            vn = vrx * nxp + vry * nyp
-            vt = -vrx * nyp + vry * nxp - lever * grw[q]
-            fn = normal_force(delta, vn, kappa, sigma, clamp)
-            ft = tangential_force(fn, vt, mu, gamma_t, model)
-            bfx[q] = fn * nxp - ft * nyp
-            bfy[q] = fn * nyp + ft * nxp
-            blf[q] = lever * ft
-        for q in range(m):
-            i = pi[b0 + q]
-            j = pj[b0 + q]
-            fx = bfx[q]
-            fy = bfy[q]
-            lf = blf[q]
-            e = bex[q]
-            if e > worst:
-                worst = e
-            fxa[i] += fx
-            fya[i] += fy
-            tqa[i] -= gri[q] * lf
-            if j < hi:
-                fxa[j] -= fx
-                fya[j] -= fy
-                tqa[j] -= grj[q] * lf
-            else:
-                halo[0, j] -= fx
-                halo[1, j] -= fy
-                halo[2, j] -= grj[q] * lf
-                if j >= top and j < lim:
-                    top = j + 1
-    return top, worst
-
-
-@nb.njit(parallel=True, **_PAIR_JIT)
-def _pair_chunks_parallel(gr, frc, pairs, seg, buf, nm, cp, opt, par, excess, band):
-    """One thread per chunk of :func:`pair_forces`."""
-    nchunk = buf.shape[0]
-    bounds = chunk_bounds(nm, nchunk)
-    for ch in nb.prange(nchunk):
-        lo = bounds[ch]
-        hi = bounds[ch + 1]
-        frc[:, lo:hi] = 0.0
-        band[ch], excess[ch] = _pair_chunk(
-            gr, frc, pairs, seg[ch, 0], seg[ch, 1], hi, nm, buf[ch], cp, opt, par
-        )
-
-
-@nb.njit(**_PAIR_JIT)
-def pair_forces(gr, frc, pairs, seg, buf, n, nm, bnd, cp, opt, par, excess):
-    """Grain-grain contact forces of the flat half list, into ``frc`` (overwritten).
-
-    Grain data come from the working copy ``gr`` (layout.G_X...). Grains are split into fixed
-    contiguous chunks, one per thread; chunk c's pairs are
-    ``pairs[:, seg[c, 0]:seg[c, 1]]``. A chunk writes ``frc`` only inside its own index range;
-    a partner j beyond it goes to the chunk's halo buffer ``buf[c]``, folded into ``frc``
-    afterwards in chunk order. No races, and results depend on the chunk count only.
-    ``excess[c]`` gets the chunk's largest ``overlap - max_overlap * min(r_i, r_j)`` (> 0
-    flags a blow-up; :func:`diagnostics.worst_overlap` then finds it). One chunk runs
-    without the parallel machinery (about 10% faster on one thread).
-
-    With a frozen far field the chunks cover the moving grains ``[0, nm)`` only; the forces on
-    the frozen grains that touch them (``bnd``) are summed too (for the wake check).
-    """
-    nchunk = buf.shape[0]
-    band = np.zeros(nchunk, dtype=np.int64)
-    for m in range(bnd.shape[0]):
-        j = bnd[m]
-        frc[FX, j] = 0.0
-        frc[FY, j] = 0.0
-        frc[TQ, j] = 0.0
-    if nchunk == 1:
-        frc[:, :nm] = 0.0
-        band[0], excess[0] = _pair_chunk(
-            gr, frc, pairs, seg[0, 0], seg[0, 1], n, n, buf[0], cp, opt, par
-        )
-        return
-    _pair_chunks_parallel(gr, frc, pairs, seg, buf, nm, cp, opt, par, excess, band)
-    bounds = chunk_bounds(nm, nchunk)
-    for ch in range(nchunk):
-        for j in range(bounds[ch + 1], band[ch]):
-            for f in range(3):
-                frc[f, j] += buf[ch, f, j]
-                buf[ch, f, j] = 0.0
-        for m in range(bnd.shape[0]):
-            j = bnd[m]
-            for f in range(3):
-                frc[f, j] += buf[ch, f, j]
-                buf[ch, f, j] = 0.0
-
-
-@nb.njit(cache=True)
-def wall_candidates(gr, n, width, skin):
-    """Grains within ``skin`` of a wall (gap between surface and wall).
-
-    Valid until the next grain-list rebuild: no grain moves more than skin/2 from its position
-    at the last build, so none moves more than ``skin`` from where it is now.
-    """
-    count = 0
-    out = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        ri = gr[i, G_R]
-        xi = gr[i, G_X]
-        gap = min(gr[i, G_Y], xi, width - xi) - ri
-        if gap < skin:
-            out[count] = i
-            count += 1
-    return out[:count].copy()
-
-
-@nb.njit(cache=True)
-def wall_forces(gr, frc, wl, cp, opt, par):
-    """Flat walls of infinite mass at x = 0, x = width and the floor y = 0 (no lid).
-
-    Only the candidates ``wl`` (:func:`wall_candidates`) are checked. Returns the largest
-    overlap/radius and the grain index where it occurs.
-    """
-    clamp = opt[OPT_CLAMP] == 1
-    model = opt[OPT_FRICTION]
-    width = par[PAR_WIDTH]
-    wmax = 0.0
-    wi = -1
-    for m in range(wl.shape[0]):
-        i = wl[m]
-        ri = gr[i, G_R]
-        xi = gr[i, G_X]
-        yi = gr[i, G_Y]
-        vxi = gr[i, G_VX]
-        vyi = gr[i, G_VY]
-        wsp = gr[i, G_W]
-        # floor: normal +y
-        delta = ri - yi
-        if delta > 0.0:
-            fx, fy, tq, _ = _body_contact(
-                delta, 0.0, 1.0, vxi, vyi, wsp, max(yi, 0.0), cp, GRAIN_WALL, clamp, model
-            )
-            frc[FX, i] += fx
-            frc[FY, i] += fy
-            frc[TQ, i] += tq
-            if delta / ri > wmax:
-                wmax = delta / ri
-                wi = i
-        # left wall: normal +x
-        delta = ri - xi
-        if delta > 0.0:
-            fx, fy, tq, _ = _body_contact(
-                delta, 1.0, 0.0, vxi, vyi, wsp, max(xi, 0.0), cp, GRAIN_WALL, clamp, model
-            )
-            frc[FX, i] += fx
-            frc[FY, i] += fy
-            frc[TQ, i] += tq
-            if delta / ri > wmax:
-                wmax = delta / ri
-                wi = i
-        # right wall: normal -x
-        gap = width - xi
-        delta = ri - gap
-        if delta > 0.0:
-            fx, fy, tq, _ = _body_contact(
-                delta, -1.0, 0.0, vxi, vyi, wsp, max(gap, 0.0), cp, GRAIN_WALL, clamp, model
-            )
-            frc[FX, i] += fx
-            frc[FY, i] += fy
-            frc[TQ, i] += tq
-            if delta / ri > wmax:
-                wmax = delta / ri
-                wi = i
-    return wmax, wi
-
-
-@nb.njit(cache=True)
-def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
-    """Contacts of the candidate grains with the intruder outline; accumulate measurements.
-
-    The force on the intruder is minus the sum of the forces it exerts on the grains. A
-    contact is on the top half when its contact point lies above the horizontal line through
-    the reference point (on the line: by the direction of the grain, e.g. a flat bottom face).
-    Angular bins cover phi in [-pi, pi), phi = atan2 of the contact point about the reference
-    point, 0 at the leading point for motion along +x, counter-clockwise.
-    The outline is rotated by ``ist[I_ANGLE]``: a grain's relative position is turned into
-    the body frame for :func:`closest_point` and the contact point and normal back; the
-    surface velocity includes ``omega x r``. The force and torque of this step are also put
-    in ``ist[I_FX]``, ``ist[I_FY]``, ``ist[I_TQ]`` (for :mod:`.motion`).
-    Returns the largest overlap/radius and the grain index where it occurs.
-    """
-    clamp = opt[OPT_CLAMP] == 1
-    model = opt[OPT_FRICTION]
-    ix = ist[I_X]
-    iy = ist[I_Y]
-    ivx = ist[I_VX]
-    ivy = ist[I_VY]
-    omega = ist[I_OMEGA]
-    rotated = ist[I_ANGLE] != 0.0
-    spins = omega != 0.0
-    ca = math.cos(ist[I_ANGLE])
-    sa = math.sin(ist[I_ANGLE])
-    sfx = 0.0
-    sfy = 0.0
-    stq = 0.0
-    nbins = prof.shape[0]
-    wmax = 0.0
-    wi = -1
-    scale = 1e-12 * (1.0 + abs(ix) + abs(iy))
-    for m in range(ilist.shape[0]):
-        i = ilist[m]
-        rad = gr[i, G_R]
-        px = gr[i, G_X] - ix
-        py = gr[i, G_Y] - iy
-        if rotated:
-            cx, cy, nx, ny, sd, k = closest_point(prims, ca * px + sa * py, ca * py - sa * px)
-            cx, cy = ca * cx - sa * cy, sa * cx + ca * cy
-            nx, ny = ca * nx - sa * ny, sa * nx + ca * ny
-        else:
-            cx, cy, nx, ny, sd, k = closest_point(prims, px, py)
-        delta = rad - sd
-        if delta <= 0.0:
-            continue
-        lever = max(sd, 0.0)
-        svx = ivx
-        svy = ivy
-        if spins:
-            svx = ivx - omega * cy
-            svy = ivy + omega * cx
-        fx, fy, tq, _ = _body_contact(
-            delta,
-            nx,
-            ny,
-            gr[i, G_VX] - svx,
-            gr[i, G_VY] - svy,
-            gr[i, G_W],
-            lever,
-            cp,
-            GRAIN_INTRUDER,
-            clamp,
-            model,
-        )
-        frc[FX, i] += fx
-        frc[FY, i] += fy
-        frc[TQ, i] += tq
-        if delta / rad > wmax:
-            wmax = delta / rad
-            wi = i
-        # reaction on the intruder, applied at the contact point
-        bx = -fx
-        by = -fy
-        acc[A_FX] += bx
-        acc[A_FY] += by
-        btq = cx * by - cy * bx
-        acc[A_TQ] += btq
-        acc[A_N] += 1.0
-        sfx += bx
-        sfy += by
-        stq += btq
-        top = cy > scale or (cy >= -scale and ny > 0.0)
-        if top:
-            acc[A_FX_TOP] += bx
-            acc[A_FY_TOP] += by
-            acc[A_N_TOP] += 1.0
-        else:
-            acc[A_FX_BOT] += bx
-            acc[A_FY_BOT] += by
-            acc[A_N_BOT] += 1.0
-        f = int(prims[k, 7])
-        faces[f, P_FX] += bx
-        faces[f, P_FY] += by
-        faces[f, P_N] += 1.0
-        phi = math.atan2(cy, cx)
-        b = int((phi + math.pi) * (nbins / (2.0 * math.pi)))
-        if b >= nbins:
-            b = nbins - 1
-        elif b < 0:
-            b = 0
-        prof[b, P_FX] += bx
-        prof[b, P_FY] += by
-        prof[b, P_N] += 1.0
-    ist[I_FX] = sfx
-    ist[I_FY] = sfy
-    ist[I_TQ] = stq
-    return wmax, wi
+from .pair import PAIR_BLOCK, pair_forces  # noqa: F401 (PAIR_BLOCK: re-exported)
+from .verlet import drift, kicks, undo_kick_drift
+from .walls import wall_candidates, wall_forces
 
 
 @nb.njit(cache=True)
@@ -556,33 +156,19 @@ def _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, finish, start
         dmax = 0.0
         flag = -1
         for i in range(bounds[ch], bounds[ch + 1]):
-            inv_m = gr[i, G_INV_M]
-            inv_i = gr[i, G_INV_I]
-            vxi = gr[i, G_VX]
-            vyi = gr[i, G_VY]
-            wsp = gr[i, G_W]
-            if finish:
-                vxi = vxi + half * frc[FX, i] * inv_m
-                vyi = vyi + half * (frc[FY, i] * inv_m - g)
-                wsp = wsp + half * frc[TQ, i] * inv_i
-                s2 = vxi * vxi + vyi * vyi
-                if not (s2 <= vmax2) and flag < 0:
-                    flag = i
-            if start:
-                vxi = vxi + half * frc[FX, i] * inv_m
-                vyi = vyi + half * (frc[FY, i] * inv_m - g)
-                wsp = wsp + half * frc[TQ, i] * inv_i
+            vxi, vyi, wsp, runaway = kicks(
+                gr[i, G_VX], gr[i, G_VY], gr[i, G_W], frc[FX, i], frc[FY, i], frc[TQ, i],
+                gr[i, G_INV_M], gr[i, G_INV_I], half, g, vmax2, finish, start,
+            )  # fmt: skip
+            if runaway and flag < 0:
+                flag = i
             gr[i, G_VX] = vxi
             gr[i, G_VY] = vyi
             gr[i, G_W] = wsp
             if start:
-                xi = gr[i, G_X] + dt * vxi
-                yi = gr[i, G_Y] + dt * vyi
-                gr[i, G_X] = xi
-                gr[i, G_Y] = yi
-                ddx = xi - ref[0, i]
-                ddy = yi - ref[1, i]
-                d2 = ddx * ddx + ddy * ddy
+                gr[i, G_X], gr[i, G_Y], d2 = drift(
+                    gr[i, G_X], gr[i, G_Y], vxi, vyi, dt, ref[0, i], ref[1, i]
+                )
                 if d2 > dmax:
                     dmax = d2
         disp[ch] = dmax
@@ -592,14 +178,11 @@ def _kicks_drift(gr, frc, ref, n, dt, g, nchunk, disp, vmax2, bad, finish, start
 @nb.njit(cache=True)
 def _undo_kick_drift(gr, frc, n, dt, g):
     """Take back the drift and first half kick of a step (to report a failure in place)."""
-    half = 0.5 * dt
     for i in range(n):
-        gr[i, G_X] -= dt * gr[i, G_VX]
-        gr[i, G_Y] -= dt * gr[i, G_VY]
-        inv_m = gr[i, G_INV_M]
-        gr[i, G_VX] -= half * frc[FX, i] * inv_m
-        gr[i, G_VY] -= half * (frc[FY, i] * inv_m - g)
-        gr[i, G_W] -= half * frc[TQ, i] * gr[i, G_INV_I]
+        gr[i, G_X], gr[i, G_Y], gr[i, G_VX], gr[i, G_VY], gr[i, G_W] = undo_kick_drift(
+            gr[i, G_X], gr[i, G_Y], gr[i, G_VX], gr[i, G_VY], gr[i, G_W], frc[FX, i],
+            frc[FY, i], frc[TQ, i], gr[i, G_INV_M], gr[i, G_INV_I], dt, g,
+        )  # fmt: skip
 
 
 @nb.njit(cache=True)
@@ -654,19 +237,31 @@ def copy_rows(dyn, prop, gr, n, nchunk, into_rows):
 
 
 @nb.njit(cache=True)
-def advance(
+def advance(st, nsteps, init):
+    """Run up to ``nsteps`` steps of the system ``st`` (a :class:`.system.SystemArrays`; see
+    the module docstring for the order of a step).
+
+    The loop works on ``st.gr``, loaded from ``st.dyn`` and ``st.prop`` at the start and stored
+    back before returning; ``st.fz`` holds the frozen-far-field rows (permuted with ``gr``).
+    ``init`` rebuilds the lists and computes the forces first (needed after any change of
+    the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs`` may be a new,
+    larger array than ``st.pairs``. On a blow-up the state is left at the failing step and
+    ``st.diag`` describes it. ``st.mpar`` holds the intruder's motion parameters
+    (:mod:`.motion`).
+    """
+    return advance_arrays(
+        st.dyn, st.prop, st.gr, st.fz, st.frc, st.ids, st.ref, st.pairs, st.seg, st.buf,
+        st.prims, st.ist, st.cp, st.opt, st.par, st.acc, st.faces, st.prof, st.stats, st.diag,
+        nsteps, init, st.mpar,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def advance_arrays(
     dyn, prop, gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces,
     prof, stats, diag, nsteps, init, mpar,
 ):  # fmt: skip
-    """Run up to ``nsteps`` steps (see the module docstring for the order).
-
-    The loop works on ``gr``, loaded from ``dyn`` and ``prop`` at the start and stored back
-    before returning; ``fz`` holds the frozen-far-field rows (permuted with ``gr``).
-    ``init`` rebuilds the lists and computes the forces first (needed after any change of
-    the state from outside). Returns ``(status, steps_done, pairs)``; ``pairs`` may be a new,
-    larger array. On a blow-up the state is left at the failing step and ``diag`` describes it.
-    ``mpar`` holds the intruder's motion parameters (:mod:`.motion`).
-    """
+    """:func:`advance` with the fields of :class:`.system.SystemArrays` as arguments."""
     n = gr.shape[0]
     nchunk = buf.shape[0]
     copy_rows(dyn, prop, gr, n, nchunk, True)
@@ -804,8 +399,25 @@ def _steps(
         freeze_due = frozen and stats[S_STEPS] - stats[S_LAST_FREEZE] >= every
         relisted = False
         if 2.0 * maxdisp > skin or freeze_due:
-            pairs, nm, bnd, wl, ilist = _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt,
-                                                par, stats, freeze_due, work, iwork, wl, ilist)
+            pairs, nm, bnd, wl, ilist = _relist(
+                gr,
+                fz,
+                frc,
+                ids,
+                ref,
+                pairs,
+                seg,
+                ist,
+                cp,
+                opt,
+                par,
+                stats,
+                freeze_due,
+                work,
+                iwork,
+                wl,
+                ilist,
+            )
             # fmt: skip
             maxdisp = 0.0
             relisted = has_intruder

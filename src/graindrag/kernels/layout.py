@@ -112,3 +112,27 @@ N_DIAG = 4
 OK = 0
 OVERLAP_BLOWUP = 1
 NONFINITE = 2
+
+# par: float64 run parameters of one system
+PAR_DT = 0
+PAR_G = 1
+PAR_WIDTH = 2  # right wall at x = width (left wall at x = 0, floor at y = 0)
+PAR_SKIN = 3
+PAR_ISKIN = 4  # skin of the intruder candidate list
+PAR_R_MAX = 5
+PAR_IREACH = 6  # intruder bounding radius about its reference point
+PAR_MAX_OVERLAP = 7  # blow-up threshold: overlap / radius of the smaller body
+PAR_MAX_SPEED = 8  # blow-up threshold on grain speed (m/s)
+PAR_FZ_RADIUS = 9  # frozen far field: no frozen grain within this distance of the intruder
+PAR_FZ_SPEED = 10  # freeze below this speed
+PAR_FZ_WAKE = 11  # wake when the net force departs by this fraction of the load scale
+PAR_FZ_EVERY = 12  # steps between freeze checks
+N_PAR = 13
+
+# opt: int64 options of one system
+OPT_CLAMP = 0  # 1: clamp attractive normal force at zero
+OPT_FRICTION = 1  # contact.COULOMB or contact.REGULARIZED
+OPT_WALLS = 2  # 1: walls present
+OPT_INTRUDER = 3  # 1: intruder present
+OPT_FROZEN = 4  # 1: frozen far field (kernels/farfield.py)
+N_OPT = 5

@@ -24,12 +24,9 @@ outline's bounding radius is tested each step, a superset of the CPU's list).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numba import cuda
 
-from ..engine import N_OPT, N_PAR, PAR_MAX_OVERLAP, PAR_R_MAX, PAR_SKIN
 from ..layout import (
     D_I,
     D_J,
@@ -38,13 +35,19 @@ from ..layout import (
     N_DYN,
     N_FRC,
     N_G,
+    N_OPT,
+    N_PAR,
     NONFINITE,
     OK,
     OVERLAP_BLOWUP,
+    PAR_MAX_OVERLAP,
+    PAR_R_MAX,
+    PAR_SKIN,
     S_CAPACITY,
     S_REBUILDS,
     S_STEPS,
 )
+from ..system import SystemArrays
 from . import kernels as kern
 
 # starting capacities; both grow on overflow (the build is then redone)
@@ -52,36 +55,17 @@ NEIGHBOR_CAPACITY = 16  # partners per grain (2D bidisperse disks within the ski
 CELL_CAPACITY = 16  # grains per cell
 
 
-@dataclass
-class SystemArrays:
-    """One system's host arrays, as :class:`graindrag.simulation.Simulation` holds them.
-
-    ``dyn, frc, ist, acc, faces, prof, stats, diag`` are updated in place by
-    :meth:`BatchEngine.download`.
-    """
-
-    dyn: np.ndarray
-    prop: np.ndarray
-    frc: np.ndarray
-    ids: np.ndarray
-    prims: np.ndarray
-    ist: np.ndarray
-    cp: np.ndarray
-    opt: np.ndarray
-    par: np.ndarray
-    acc: np.ndarray
-    faces: np.ndarray
-    prof: np.ndarray
-    stats: np.ndarray
-    diag: np.ndarray
-
-
 def _blocks(n: int) -> int:
     return max((n + kern.TPB - 1) // kern.TPB, 1)
 
 
 class BatchEngine:
-    """Device copies of B systems and the step loop over them."""
+    """Device copies of B systems and the step loop over them.
+
+    Each system is a :class:`~graindrag.kernels.system.SystemArrays`; its ``dyn, frc, ist,
+    acc, faces, prof, stats, diag`` are updated in place by :meth:`download` (``gr``, ``fz``,
+    ``ref`` and the CPU half list are not used).
+    """
 
     def __init__(self, systems: list[SystemArrays]) -> None:
         if not systems:
@@ -352,22 +336,17 @@ class BatchEngine:
         return status, done
 
 
-def advance(
-    dyn, prop, gr, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init,
-):  # fmt: skip
+def advance(st: SystemArrays, nsteps: int, init: bool) -> tuple[int, int, np.ndarray]:
     """:func:`graindrag.kernels.engine.advance` on the GPU, same arguments and results.
 
     The CPU's working rows ``gr``, its half list ``pairs``/``seg``/``buf`` and ``ref`` are not
     used (the device keeps its own full list, rebuilt at the start of each call); ``pairs`` is
     returned unchanged.
     """
-    system = SystemArrays(dyn, prop, frc, ids, prims, ist, cp, opt, par, acc, faces, prof,
-                          stats, diag)  # fmt: skip
-    eng = BatchEngine([system])
+    eng = BatchEngine([st])
     status, done = eng.advance(np.array([nsteps]), np.array([init]))
     eng.download()
-    return int(status[0]), int(done[0]), pairs
+    return int(status[0]), int(done[0]), st.pairs
 
 
 __all__ = ["BatchEngine", "SystemArrays", "advance"]

@@ -15,8 +15,10 @@ Layout (device arrays, ``Ntot`` grains of all systems, system ``s`` owning the g
   list was rebuilt. The only atomics are integer slot counters of the cell binning, whose
   order is erased by the sort.
 
-The contact law and the outline geometry are the CPU kernels' own functions, compiled for the
-device by :func:`.device.device`.
+The pair kinematics, wall contacts, intruder contacts and their measurements, and the Verlet
+arithmetic are the CPU engine's own helpers (:mod:`..pair`, :mod:`..walls`, :mod:`..body`,
+:mod:`..verlet`, with the contact law and outline geometry they call), compiled for the
+device by :func:`.device.device`; only the loops over grains and systems are written here.
 """
 
 from __future__ import annotations
@@ -26,40 +28,10 @@ import os
 
 from numba import cuda, float64, int64
 
-from .. import contact, geometry, neighbors
-from .. import engine as cpu
-from ..contact import GAMMA_T, GRAIN_GRAIN, GRAIN_INTRUDER, GRAIN_WALL, KAPPA, MU, SIGMA
-from ..layout import (
-    A_FX,
-    A_FX_BOT,
-    A_FX_TOP,
-    A_FY,
-    A_FY_BOT,
-    A_FY_TOP,
-    A_N,
-    A_N_BOT,
-    A_N_TOP,
-    A_STEPS,
-    A_TQ,
-    FX,
-    FY,
-    G_INV_I,
-    G_INV_M,
-    G_R,
-    G_VX,
-    G_VY,
-    G_W,
-    G_X,
-    G_Y,
-    I_VX,
-    I_VY,
-    I_X,
-    I_Y,
-    P_FX,
-    P_FY,
-    P_N,
-    TQ,
-)
+from .. import body, neighbors, pair, verlet, walls
+from .. import layout as lay
+from ..contact import GAMMA_T, GRAIN_GRAIN, KAPPA, MU, SIGMA
+from ..pair import N_PV, PV_DX, PV_DY, PV_RI, PV_RJ, PV_RW, PV_VX, PV_VY
 from .device import device
 
 # Threads per block. The simulator runs every thread as a Python thread: keep it small there.
@@ -79,24 +51,16 @@ SS_OVJ = 5  # its partner: global grain index, -1 wall, -2 intruder
 N_SST = 6
 
 NO_PARTNER = -3
-_TINY_R2 = 1e-300  # as the CPU pair loop: coincident centres get a zero normal
 
-normal_force = device(contact.normal_force)
-tangential_force = device(contact.tangential_force)
-closest_point = device(geometry.closest_point)
+# the CPU engine's helpers, compiled for the device from the same Python functions
+pair_contact = device(pair.pair_contact)
+wall_contacts = device(walls.wall_contacts)
+outline_contact = device(body.outline_contact)
+record_reaction = device(body.record_reaction)
+kicks = device(verlet.kicks)
+drift = device(verlet.drift)
+undo_kick_drift = device(verlet.undo_kick_drift)
 cell_of = device(neighbors.cell_of)
-body_contact = device(cpu._body_contact)
-
-PAR_DT = cpu.PAR_DT
-PAR_G = cpu.PAR_G
-PAR_WIDTH = cpu.PAR_WIDTH
-PAR_SKIN = cpu.PAR_SKIN
-PAR_IREACH = cpu.PAR_IREACH
-PAR_MAX_SPEED = cpu.PAR_MAX_SPEED
-OPT_CLAMP = cpu.OPT_CLAMP
-OPT_FRICTION = cpu.OPT_FRICTION
-OPT_WALLS = cpu.OPT_WALLS
-OPT_INTRUDER = cpu.OPT_INTRUDER
 
 
 @cuda.jit(cache=True)
@@ -111,37 +75,21 @@ def k_kick(g, frc, ref, sysid, mode, par, disp2, bad):
     bad[i] = 0
     if md == 0:
         return
-    dt = par[s, PAR_DT]
-    gacc = par[s, PAR_G]
-    vmax2 = par[s, PAR_MAX_SPEED] ** 2
-    half = 0.5 * dt
-    inv_m = g[G_INV_M, i]
-    inv_i = g[G_INV_I, i]
-    vxi = g[G_VX, i]
-    vyi = g[G_VY, i]
-    wsp = g[G_W, i]
-    if md & FINISH:
-        vxi = vxi + half * frc[FX, i] * inv_m
-        vyi = vyi + half * (frc[FY, i] * inv_m - gacc)
-        wsp = wsp + half * frc[TQ, i] * inv_i
-        s2 = vxi * vxi + vyi * vyi
-        if not (s2 <= vmax2):
-            bad[i] = 1
+    dt = par[s, lay.PAR_DT]
+    vxi, vyi, wsp, runaway = kicks(
+        g[lay.G_VX, i], g[lay.G_VY, i], g[lay.G_W, i], frc[lay.FX, i], frc[lay.FY, i],
+        frc[lay.TQ, i], g[lay.G_INV_M, i], g[lay.G_INV_I, i], 0.5 * dt, par[s, lay.PAR_G],
+        par[s, lay.PAR_MAX_SPEED] ** 2, (md & FINISH) != 0, (md & START) != 0,
+    )  # fmt: skip
+    if runaway:
+        bad[i] = 1
+    g[lay.G_VX, i] = vxi
+    g[lay.G_VY, i] = vyi
+    g[lay.G_W, i] = wsp
     if md & START:
-        vxi = vxi + half * frc[FX, i] * inv_m
-        vyi = vyi + half * (frc[FY, i] * inv_m - gacc)
-        wsp = wsp + half * frc[TQ, i] * inv_i
-    g[G_VX, i] = vxi
-    g[G_VY, i] = vyi
-    g[G_W, i] = wsp
-    if md & START:
-        xi = g[G_X, i] + dt * vxi
-        yi = g[G_Y, i] + dt * vyi
-        g[G_X, i] = xi
-        g[G_Y, i] = yi
-        ddx = xi - ref[0, i]
-        ddy = yi - ref[1, i]
-        disp2[i] = ddx * ddx + ddy * ddy
+        g[lay.G_X, i], g[lay.G_Y, i], disp2[i] = drift(
+            g[lay.G_X, i], g[lay.G_Y, i], vxi, vyi, dt, ref[0, i], ref[1, i]
+        )
 
 
 @cuda.jit(cache=True)
@@ -153,15 +101,11 @@ def k_undo(g, frc, sysid, mask, par):
     s = sysid[i]
     if mask[s] == 0:
         return
-    dt = par[s, PAR_DT]
-    gacc = par[s, PAR_G]
-    half = 0.5 * dt
-    g[G_X, i] -= dt * g[G_VX, i]
-    g[G_Y, i] -= dt * g[G_VY, i]
-    inv_m = g[G_INV_M, i]
-    g[G_VX, i] -= half * frc[FX, i] * inv_m
-    g[G_VY, i] -= half * (frc[FY, i] * inv_m - gacc)
-    g[G_W, i] -= half * frc[TQ, i] * g[G_INV_I, i]
+    g[lay.G_X, i], g[lay.G_Y, i], g[lay.G_VX, i], g[lay.G_VY, i], g[lay.G_W, i] = undo_kick_drift(
+        g[lay.G_X, i], g[lay.G_Y, i], g[lay.G_VX, i], g[lay.G_VY, i], g[lay.G_W, i],
+        frc[lay.FX, i], frc[lay.FY, i], frc[lay.TQ, i], g[lay.G_INV_M, i], g[lay.G_INV_I, i],
+        par[s, lay.PAR_DT], par[s, lay.PAR_G],
+    )  # fmt: skip
 
 
 @cuda.jit(cache=True)
@@ -198,11 +142,11 @@ def k_scan(g, off, mode, disp2, bad, ist, par, sst):
         sst[s, SS_BAD] = first
         sst[s, SS_BADV] = 0.0
         if first >= 0:
-            sst[s, SS_BADV] = math.sqrt(g[G_VX, first] ** 2 + g[G_VY, first] ** 2)
+            sst[s, SS_BADV] = math.sqrt(g[lay.G_VX, first] ** 2 + g[lay.G_VY, first] ** 2)
         if (md & START) and first < 0:
-            dt = par[s, PAR_DT]
-            ist[s, I_X] += dt * ist[s, I_VX]
-            ist[s, I_Y] += dt * ist[s, I_VY]
+            dt = par[s, lay.PAR_DT]
+            ist[s, lay.I_X] += dt * ist[s, lay.I_VX]
+            ist[s, lay.I_Y] += dt * ist[s, lay.I_VY]
 
 
 @cuda.jit(cache=True)
@@ -214,15 +158,15 @@ def k_bbox(g, off, mask, bbox):
     if mask[s] == 0:
         return
     lo = off[s]
-    x0 = g[G_X, lo]
+    x0 = g[lay.G_X, lo]
     x1 = x0
-    y0 = g[G_Y, lo]
+    y0 = g[lay.G_Y, lo]
     y1 = y0
     for i in range(lo + t, off[s + 1], TPB):
-        x0 = min(x0, g[G_X, i])
-        x1 = max(x1, g[G_X, i])
-        y0 = min(y0, g[G_Y, i])
-        y1 = max(y1, g[G_Y, i])
+        x0 = min(x0, g[lay.G_X, i])
+        x1 = max(x1, g[lay.G_X, i])
+        y0 = min(y0, g[lay.G_Y, i])
+        y1 = max(y1, g[lay.G_Y, i])
     sh[0, t] = x0
     sh[1, t] = x1
     sh[2, t] = y0
@@ -259,7 +203,9 @@ def k_bin(g, sysid, mask, grid, coff, cnt, slots, over):
         return
     nx = int(grid[s, 4])
     ny = int(grid[s, 5])
-    cx, cy = cell_of(g[G_X, i], g[G_Y, i], grid[s, 0], grid[s, 1], grid[s, 2], grid[s, 3], nx, ny)
+    cx, cy = cell_of(
+        g[lay.G_X, i], g[lay.G_Y, i], grid[s, 0], grid[s, 1], grid[s, 2], grid[s, 3], nx, ny
+    )
     c = coff[s] + cy * nx + cx
     k = cuda.atomic.add(cnt, c, 1)
     if k < slots.shape[1]:
@@ -279,10 +225,10 @@ def k_neighbors(g, sysid, mask, grid, coff, cnt, slots, par, nbr, nnb, ref, over
         return
     nx = int(grid[s, 4])
     ny = int(grid[s, 5])
-    skin = par[s, PAR_SKIN]
-    xi = g[G_X, i]
-    yi = g[G_Y, i]
-    ri = g[G_R, i]
+    skin = par[s, lay.PAR_SKIN]
+    xi = g[lay.G_X, i]
+    yi = g[lay.G_Y, i]
+    ri = g[lay.G_R, i]
     cx, cy = cell_of(xi, yi, grid[s, 0], grid[s, 1], grid[s, 2], grid[s, 3], nx, ny)
     cap = nbr.shape[1]
     ncap = slots.shape[1]
@@ -295,9 +241,9 @@ def k_neighbors(g, sysid, mask, grid, coff, cnt, slots, par, nbr, nnb, ref, over
                 j = slots[c, q]
                 if j == i:
                     continue
-                dx = xi - g[G_X, j]
-                dy = yi - g[G_Y, j]
-                cut = ri + g[G_R, j] + skin
+                dx = xi - g[lay.G_X, j]
+                dy = yi - g[lay.G_Y, j]
+                cut = ri + g[lay.G_R, j] + skin
                 if dx * dx + dy * dy < cut * cut:
                     if count < cap:
                         p = count
@@ -328,104 +274,66 @@ def k_forces(g, frc, sysid, act, nbr, nnb, par, opt, cp, ist, prims, poff, ovr, 
     s = sysid[i]
     if act[s] == 0:
         return
-    clamp = opt[s, OPT_CLAMP] == 1
-    model = opt[s, OPT_FRICTION]
+    clamp = opt[s, lay.OPT_CLAMP] == 1
+    model = opt[s, lay.OPT_FRICTION]
     kappa = cp[s, GRAIN_GRAIN, KAPPA]
     sigma = cp[s, GRAIN_GRAIN, SIGMA]
     mu = cp[s, GRAIN_GRAIN, MU]
     gamma_t = cp[s, GRAIN_GRAIN, GAMMA_T]
-    xi = g[G_X, i]
-    yi = g[G_Y, i]
-    ri = g[G_R, i]
-    vxi = g[G_VX, i]
-    vyi = g[G_VY, i]
-    wi = g[G_W, i]
+    xi = g[lay.G_X, i]
+    yi = g[lay.G_Y, i]
+    ri = g[lay.G_R, i]
+    vxi = g[lay.G_VX, i]
+    vyi = g[lay.G_VY, i]
+    wi = g[lay.G_W, i]
     fx = 0.0
     fy = 0.0
     tq = 0.0
     worst = 0.0
     wj = NO_PARTNER
+    pv = cuda.local.array((N_PV, 1), float64)
     for m in range(nnb[i]):
         j = nbr[i, m]
-        rj = g[G_R, j]
-        dx = xi - g[G_X, j]
-        dy = yi - g[G_Y, j]
-        ssum = ri + rj
-        r2 = max(dx * dx + dy * dy, _TINY_R2)
-        dist = math.sqrt(r2)
-        if dist >= ssum:
+        rj = g[lay.G_R, j]
+        pv[PV_DX, 0] = xi - g[lay.G_X, j]
+        pv[PV_DY, 0] = yi - g[lay.G_Y, j]
+        pv[PV_RI, 0] = ri
+        pv[PV_RJ, 0] = rj
+        pv[PV_VX, 0] = vxi - g[lay.G_VX, j]
+        pv[PV_VY, 0] = vyi - g[lay.G_VY, j]
+        pv[PV_RW, 0] = ri * wi + rj * g[lay.G_W, j]
+        delta, bfx, bfy, lf = pair_contact(pv, 0, kappa, sigma, mu, gamma_t, clamp, model)
+        if delta <= 0.0:
             continue
-        delta = ssum - dist
-        inv_ds = 1.0 / (dist * ssum)
-        inv = ssum * inv_ds
-        lever = r2 * inv_ds
-        nxp = dx * inv
-        nyp = dy * inv
-        vrx = vxi - g[G_VX, j]
-        vry = vyi - g[G_VY, j]
-        grw = ri * wi + rj * g[G_W, j]
-        vn = vrx * nxp + vry * nyp
-        vt = -vrx * nyp + vry * nxp - lever * grw
-        fn = normal_force(delta, vn, kappa, sigma, clamp)
-        ft = tangential_force(fn, vt, mu, gamma_t, model)
-        fx += fn * nxp - ft * nyp
-        fy += fn * nyp + ft * nxp
-        tq -= ri * (lever * ft)
+        fx += bfx
+        fy += bfy
+        tq -= ri * lf
         ratio = delta / min(ri, rj)
         if ratio > worst:
             worst = ratio
             wj = j
     cps = cp[s]
-    if opt[s, OPT_WALLS] == 1:
-        width = par[s, PAR_WIDTH]
-        for side in range(3):  # floor, left wall, right wall: the CPU's order
-            if side == 0:
-                gap = yi
-                nx = 0.0
-                ny = 1.0
-            elif side == 1:
-                gap = xi
-                nx = 1.0
-                ny = 0.0
-            else:
-                gap = width - xi
-                nx = -1.0
-                ny = 0.0
-            delta = ri - gap
-            if delta > 0.0:
-                bfx, bfy, btq, _ = body_contact(
-                    delta, nx, ny, vxi, vyi, wi, max(gap, 0.0), cps, GRAIN_WALL, clamp, model
-                )
-                fx += bfx
-                fy += bfy
-                tq += btq
-                if delta / ri > worst:
-                    worst = delta / ri
-                    wj = -1
+    if opt[s, lay.OPT_WALLS] == 1:
+        fx, fy, tq, wall = wall_contacts(
+            fx, fy, tq, xi, yi, vxi, vyi, wi, ri, par[s, lay.PAR_WIDTH], cps, clamp, model
+        )
+        if wall > worst:
+            worst = wall
+            wj = -1
     flag[i] = 0
-    if opt[s, OPT_INTRUDER] == 1:
-        px = xi - ist[s, I_X]
-        py = yi - ist[s, I_Y]
+    if opt[s, lay.OPT_INTRUDER] == 1:
+        px = xi - ist[s, lay.I_X]
+        py = yi - ist[s, lay.I_Y]
         # no point of the outline is farther than the bounding radius from the reference
         # point, so beyond this the grain cannot touch it (the margin is only for rounding)
-        lim = par[s, PAR_IREACH] + ri + par[s, PAR_SKIN]
+        lim = par[s, lay.PAR_IREACH] + ri + par[s, lay.PAR_SKIN]
         if px * px + py * py < lim * lim:
-            ccx, ccy, nx, ny, sd, k = closest_point(prims[poff[s] : poff[s + 1]], px, py)
-            delta = ri - sd
+            # the outline neither turns nor spins on the GPU (backend.py refuses both)
+            delta, bfx, bfy, btq, ccx, ccy, ny, k = outline_contact(
+                prims[poff[s] : poff[s + 1]], px, py, 1.0, 0.0, False, ri, vxi, vyi, wi,
+                ist[s, lay.I_VX], ist[s, lay.I_VY], 0.0, cps, clamp, model,
+            )  # fmt: skip
             if delta > 0.0:
-                bfx, bfy, btq, _ = body_contact(
-                    delta,
-                    nx,
-                    ny,
-                    vxi - ist[s, I_VX],
-                    vyi - ist[s, I_VY],
-                    wi,
-                    max(sd, 0.0),
-                    cps,
-                    GRAIN_INTRUDER,
-                    clamp,
-                    model,
-                )
                 fx += bfx
                 fy += bfy
                 tq += btq
@@ -439,9 +347,9 @@ def k_forces(g, frc, sysid, act, nbr, nnb, par, opt, cp, ist, prims, poff, ovr, 
                 rec[4, i] = ny
                 rec[5, i] = k
                 flag[i] = 1
-    frc[FX, i] = fx
-    frc[FY, i] = fy
-    frc[TQ, i] = tq
+    frc[lay.FX, i] = fx
+    frc[lay.FY, i] = fy
+    frc[lay.TQ, i] = tq
     ovr[i] = worst
     ovj[i] = wj
 
@@ -504,44 +412,17 @@ def k_sums(off, act, opt, flag, rec, cidx, ovr, ovj, prims, poff, foff, qoff, is
     sst[s, SS_OV] = best
     sst[s, SS_OVI] = bi
     sst[s, SS_OVJ] = ovj[bi]
-    if opt[s, OPT_INTRUDER] != 1:
+    if opt[s, lay.OPT_INTRUDER] != 1:
         return
     total = sh_tot[0]
-    acc[s, A_STEPS] += 1.0
-    ix = ist[s, I_X]
-    iy = ist[s, I_Y]
+    acc[s, lay.A_STEPS] += 1.0
+    ix = ist[s, lay.I_X]
+    iy = ist[s, lay.I_Y]
     scale = 1e-12 * (1.0 + abs(ix) + abs(iy))
-    q0 = qoff[s]
-    nbins = qoff[s + 1] - q0
+    accs = acc[s]
+    profs = prof[qoff[s] : qoff[s + 1]]
     for q in range(total):
         i = cidx[lo + q]
-        bx = rec[0, i]
-        by = rec[1, i]
-        cx = rec[2, i]
-        cy = rec[3, i]
-        ny = rec[4, i]
-        acc[s, A_FX] += bx
-        acc[s, A_FY] += by
-        acc[s, A_TQ] += cx * by - cy * bx
-        acc[s, A_N] += 1.0
-        if cy > scale or (cy >= -scale and ny > 0.0):
-            acc[s, A_FX_TOP] += bx
-            acc[s, A_FY_TOP] += by
-            acc[s, A_N_TOP] += 1.0
-        else:
-            acc[s, A_FX_BOT] += bx
-            acc[s, A_FY_BOT] += by
-            acc[s, A_N_BOT] += 1.0
-        f = foff[s] + int(prims[poff[s] + int(rec[5, i]), 7])
-        faces[f, P_FX] += bx
-        faces[f, P_FY] += by
-        faces[f, P_N] += 1.0
-        phi = math.atan2(cy, cx)
-        bb = int((phi + math.pi) * (nbins / (2.0 * math.pi)))
-        if bb >= nbins:
-            bb = nbins - 1
-        elif bb < 0:
-            bb = 0
-        prof[q0 + bb, P_FX] += bx
-        prof[q0 + bb, P_FY] += by
-        prof[q0 + bb, P_N] += 1.0
+        face = foff[s] + int(prims[poff[s] + int(rec[5, i]), 7])
+        record_reaction(accs, faces, profs, face, rec[0, i], rec[1, i], rec[2, i], rec[3, i],
+                        rec[4, i], scale)  # fmt: skip

@@ -1,0 +1,41 @@
+"""The arrays of one system, as the engines take them: one named tuple instead of 21 arguments.
+
+:class:`SystemArrays` is a ``typing.NamedTuple``, so Numba passes it to ``njit`` functions as
+one argument and reads its fields at no cost (:func:`graindrag.kernels.engine.advance`); the
+CUDA engine reads the same fields on the host (:class:`graindrag.kernels.cuda.BatchEngine`).
+:meth:`graindrag.simulation.Simulation.arrays` builds it from the arrays the simulation owns.
+The fields are views: the engines update them in place (``pairs`` may come back as a larger
+array instead, which the caller keeps).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class SystemArrays(NamedTuple):
+    """Every array the engines read or update; layouts in :mod:`.layout`."""
+
+    dyn: np.ndarray  # (N_DYN, N) positions, velocities, spins
+    prop: np.ndarray  # (N_PROP, N) radius, 1/m, 1/I
+    gr: np.ndarray  # (N, N_G) the CPU engine's per-grain working rows
+    fz: np.ndarray  # (N, N_FZ) frozen-far-field rows
+    frc: np.ndarray  # (N_FRC, N) contact forces and torques
+    ids: np.ndarray  # (N,) original grain numbers (the CPU engine re-sorts grains)
+    ref: np.ndarray  # (2, N) positions at the last list build
+    pairs: np.ndarray  # (2, capacity) int32 flat half list of the CPU engine
+    seg: np.ndarray  # (threads, 2) each chunk's pair range
+    buf: np.ndarray  # (threads, N_FRC, N) per-chunk halo buffers, kept zero
+    prims: np.ndarray  # (P, 8) intruder outline primitives
+    ist: np.ndarray  # (N_IST,) intruder state
+    cp: np.ndarray  # (3, N_CONTACT_PARAMS) contact law per interaction type
+    opt: np.ndarray  # (N_OPT,) int64 options
+    par: np.ndarray  # (N_PAR,) float64 run parameters
+    acc: np.ndarray  # (N_ACC,) intruder accumulators
+    faces: np.ndarray  # (faces, N_PROF) per-face sums
+    prof: np.ndarray  # (bins, N_PROF) angular profile sums
+    stats: np.ndarray  # (N_STATS,) int64 counters
+    diag: np.ndarray  # (N_DIAG,) failure diagnostics
+    mpar: np.ndarray  # (N_MPAR,) intruder motion parameters (kernels/motion.py)
