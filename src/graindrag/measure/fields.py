@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..kernels.fields import bin_window
+from ..kernels.binning import bin_window
 from ..simulation import Simulation
 
 

@@ -1,4 +1,5 @@
-"""Binning of grains onto a grid in the intruder's frame (flow and density fields)."""
+"""Binning of grains onto a grid in the intruder's frame: the sums behind the flow and
+density fields of :mod:`graindrag.measure.fields`."""
 
 from __future__ import annotations
 
