@@ -45,7 +45,7 @@ class Backend:
 def _cpu_engine(numerics: Numerics) -> Engine:
     from .kernels import engine
 
-    return engine.advance  # type: ignore[no-any-return]
+    return engine.advance
 
 
 def _nothing_missing() -> str | None:

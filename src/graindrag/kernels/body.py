@@ -18,43 +18,9 @@ import math
 
 import numba as nb
 
+from . import layout as lay
 from .contact import GRAIN_INTRUDER, body_contact
 from .geometry import closest_point
-from .layout import (
-    A_FX,
-    A_FX_BOT,
-    A_FX_TOP,
-    A_FY,
-    A_FY_BOT,
-    A_FY_TOP,
-    A_N,
-    A_N_BOT,
-    A_N_TOP,
-    A_TQ,
-    FX,
-    FY,
-    G_R,
-    G_VX,
-    G_VY,
-    G_W,
-    G_X,
-    G_Y,
-    I_ANGLE,
-    I_FX,
-    I_FY,
-    I_OMEGA,
-    I_TQ,
-    I_VX,
-    I_VY,
-    I_X,
-    I_Y,
-    OPT_CLAMP,
-    OPT_FRICTION,
-    P_FX,
-    P_FY,
-    P_N,
-    TQ,
-)
 
 
 @nb.njit(cache=True, inline="always")
@@ -98,22 +64,22 @@ def record_reaction(acc, faces, prof, face, bx, by, cx, cy, ny, scale):
     ``ny`` (the outline normal's y component) decides a contact on the line through the
     reference point; ``scale`` is the rounding margin of that line.
     """
-    acc[A_FX] += bx
-    acc[A_FY] += by
+    acc[lay.A_FX] += bx
+    acc[lay.A_FY] += by
     btq = cx * by - cy * bx
-    acc[A_TQ] += btq
-    acc[A_N] += 1.0
+    acc[lay.A_TQ] += btq
+    acc[lay.A_N] += 1.0
     if cy > scale or (cy >= -scale and ny > 0.0):
-        acc[A_FX_TOP] += bx
-        acc[A_FY_TOP] += by
-        acc[A_N_TOP] += 1.0
+        acc[lay.A_FX_TOP] += bx
+        acc[lay.A_FY_TOP] += by
+        acc[lay.A_N_TOP] += 1.0
     else:
-        acc[A_FX_BOT] += bx
-        acc[A_FY_BOT] += by
-        acc[A_N_BOT] += 1.0
-    faces[face, P_FX] += bx
-    faces[face, P_FY] += by
-    faces[face, P_N] += 1.0
+        acc[lay.A_FX_BOT] += bx
+        acc[lay.A_FY_BOT] += by
+        acc[lay.A_N_BOT] += 1.0
+    faces[face, lay.P_FX] += bx
+    faces[face, lay.P_FY] += by
+    faces[face, lay.P_N] += 1.0
     nbins = prof.shape[0]
     phi = math.atan2(cy, cx)
     b = int((phi + math.pi) * (nbins / (2.0 * math.pi)))
@@ -121,9 +87,9 @@ def record_reaction(acc, faces, prof, face, bx, by, cx, cy, ny, scale):
         b = nbins - 1
     elif b < 0:
         b = 0
-    prof[b, P_FX] += bx
-    prof[b, P_FY] += by
-    prof[b, P_N] += 1.0
+    prof[b, lay.P_FX] += bx
+    prof[b, lay.P_FY] += by
+    prof[b, lay.P_N] += 1.0
     return btq
 
 
@@ -132,21 +98,21 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
     """Contacts of the candidate grains with the intruder outline; accumulate measurements.
 
     The force on the intruder is minus the sum of the forces it exerts on the grains
-    (:func:`record_reaction`). The outline is turned by ``ist[I_ANGLE]`` and spins at
-    ``ist[I_OMEGA]`` (:func:`outline_contact`). The force and torque of this step are also put
-    in ``ist[I_FX]``, ``ist[I_FY]``, ``ist[I_TQ]`` (for :mod:`.motion`).
+    (:func:`record_reaction`). The outline is turned by ``ist[lay.I_ANGLE]`` and spins at
+    ``ist[lay.I_OMEGA]`` (:func:`outline_contact`). The force and torque of this step are also put
+    in ``ist[lay.I_FX]``, ``ist[lay.I_FY]``, ``ist[lay.I_TQ]`` (for :mod:`.motion`).
     Returns the largest overlap/radius and the grain index where it occurs.
     """
-    clamp = opt[OPT_CLAMP] == 1
-    model = opt[OPT_FRICTION]
-    ix = ist[I_X]
-    iy = ist[I_Y]
-    ivx = ist[I_VX]
-    ivy = ist[I_VY]
-    omega = ist[I_OMEGA]
-    rotated = ist[I_ANGLE] != 0.0
-    ca = math.cos(ist[I_ANGLE])
-    sa = math.sin(ist[I_ANGLE])
+    clamp = opt[lay.OPT_CLAMP] == 1
+    model = opt[lay.OPT_FRICTION]
+    ix = ist[lay.I_X]
+    iy = ist[lay.I_Y]
+    ivx = ist[lay.I_VX]
+    ivy = ist[lay.I_VY]
+    omega = ist[lay.I_OMEGA]
+    rotated = ist[lay.I_ANGLE] != 0.0
+    ca = math.cos(ist[lay.I_ANGLE])
+    sa = math.sin(ist[lay.I_ANGLE])
     sfx = 0.0
     sfy = 0.0
     stq = 0.0
@@ -155,16 +121,16 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
     scale = 1e-12 * (1.0 + abs(ix) + abs(iy))
     for m in range(ilist.shape[0]):
         i = ilist[m]
-        rad = gr[i, G_R]
+        rad = gr[i, lay.G_R]
         delta, fx, fy, tq, cx, cy, ny, k = outline_contact(
-            prims, gr[i, G_X] - ix, gr[i, G_Y] - iy, ca, sa, rotated, rad, gr[i, G_VX],
-            gr[i, G_VY], gr[i, G_W], ivx, ivy, omega, cp, clamp, model,
+            prims, gr[i, lay.G_X] - ix, gr[i, lay.G_Y] - iy, ca, sa, rotated, rad, gr[i, lay.G_VX],
+            gr[i, lay.G_VY], gr[i, lay.G_W], ivx, ivy, omega, cp, clamp, model,
         )  # fmt: skip
         if delta <= 0.0:
             continue
-        frc[FX, i] += fx
-        frc[FY, i] += fy
-        frc[TQ, i] += tq
+        frc[lay.FX, i] += fx
+        frc[lay.FY, i] += fy
+        frc[lay.TQ, i] += tq
         if delta / rad > wmax:
             wmax = delta / rad
             wi = i
@@ -174,7 +140,7 @@ def intruder_forces(gr, frc, ilist, prims, ist, cp, opt, acc, faces, prof):
         stq += record_reaction(acc, faces, prof, int(prims[k, 7]), bx, by, cx, cy, ny, scale)
         sfx += bx
         sfy += by
-    ist[I_FX] = sfx
-    ist[I_FY] = sfy
-    ist[I_TQ] = stq
+    ist[lay.I_FX] = sfx
+    ist[lay.I_FY] = sfy
+    ist[lay.I_TQ] = stq
     return wmax, wi

@@ -15,21 +15,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from . import layout as lay
 from .contact import GAMMA_T, GRAIN_GRAIN, KAPPA, MU, SIGMA, normal_force, tangential_force
-from .layout import (
-    FX,
-    FY,
-    G_R,
-    G_VX,
-    G_VY,
-    G_W,
-    G_X,
-    G_Y,
-    OPT_CLAMP,
-    OPT_FRICTION,
-    PAR_MAX_OVERLAP,
-    TQ,
-)
 from .neighbors import chunk_bounds
 
 # Pairs per block of the force loop: the staging buffers of a block stay in L1.
@@ -103,16 +90,16 @@ def _pair_chunk(gr, frc, pairs, p0, p1, hi, lim, halo, cp, opt, par):
     band top counts those below ``lim`` only (frozen partners, j >= nm, are folded by the
     boundary list).
     """
-    clamp = opt[OPT_CLAMP] == 1
-    model = opt[OPT_FRICTION]
+    clamp = opt[lay.OPT_CLAMP] == 1
+    model = opt[lay.OPT_FRICTION]
     kappa = cp[GRAIN_GRAIN, KAPPA]
     sigma = cp[GRAIN_GRAIN, SIGMA]
     mu = cp[GRAIN_GRAIN, MU]
     gamma_t = cp[GRAIN_GRAIN, GAMMA_T]
-    limit = par[PAR_MAX_OVERLAP]
-    fxa = frc[FX]
-    fya = frc[FY]
-    tqa = frc[TQ]
+    limit = par[lay.PAR_MAX_OVERLAP]
+    fxa = frc[lay.FX]
+    fya = frc[lay.FY]
+    tqa = frc[lay.TQ]
     pi = pairs[0]
     pj = pairs[1]
     stage = np.empty((N_PV + 4, PAIR_BLOCK))
@@ -134,13 +121,13 @@ def _pair_chunk(gr, frc, pairs, p0, p1, hi, lim, halo, cp, opt, par):
         for q in range(m):
             i = pi[b0 + q]
             j = pj[b0 + q]
-            gdx[q] = gr[i, G_X] - gr[j, G_X]
-            gdy[q] = gr[i, G_Y] - gr[j, G_Y]
-            gri[q] = gr[i, G_R]
-            grj[q] = gr[j, G_R]
-            gvx[q] = gr[i, G_VX] - gr[j, G_VX]
-            gvy[q] = gr[i, G_VY] - gr[j, G_VY]
-            grw[q] = gr[i, G_R] * gr[i, G_W] + gr[j, G_R] * gr[j, G_W]
+            gdx[q] = gr[i, lay.G_X] - gr[j, lay.G_X]
+            gdy[q] = gr[i, lay.G_Y] - gr[j, lay.G_Y]
+            gri[q] = gr[i, lay.G_R]
+            grj[q] = gr[j, lay.G_R]
+            gvx[q] = gr[i, lay.G_VX] - gr[j, lay.G_VX]
+            gvy[q] = gr[i, lay.G_VY] - gr[j, lay.G_VY]
+            grw[q] = gr[i, lay.G_R] * gr[i, lay.G_W] + gr[j, lay.G_R] * gr[j, lay.G_W]
         for q in range(m):
             delta, bfx[q], bfy[q], blf[q] = pair_contact(
                 stage, q, kappa, sigma, mu, gamma_t, clamp, model
@@ -205,9 +192,9 @@ def pair_forces(gr, frc, pairs, seg, buf, n, nm, bnd, cp, opt, par, excess):
     band = np.zeros(nchunk, dtype=np.int64)
     for m in range(bnd.shape[0]):
         j = bnd[m]
-        frc[FX, j] = 0.0
-        frc[FY, j] = 0.0
-        frc[TQ, j] = 0.0
+        frc[lay.FX, j] = 0.0
+        frc[lay.FY, j] = 0.0
+        frc[lay.TQ, j] = 0.0
     if nchunk == 1:
         frc[:, :nm] = 0.0
         band[0], excess[0] = _pair_chunk(
