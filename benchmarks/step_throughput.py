@@ -11,7 +11,8 @@ sampling, relative to the bare step).
 Each figure is the median of ``--repeat`` runs (default 3; 1 and 2 threads take turns), since
 a shared machine has slow spells of a few seconds; every run is in the ``*_all`` lists.
 
-    python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--repeat 3] [--json]
+    python benchmarks/step_throughput.py [--grains 31276] [--steps 3000] [--repeat 3]
+        [--settle-ke 1e-4] [--json]
 """
 
 from __future__ import annotations
@@ -59,12 +60,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--warmup", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure; medians reported")
+    ap.add_argument(
+        "--settle-ke",
+        type=float,
+        default=None,
+        help="bed.settle_ke of the bed (default: the config's); a looser rest criterion, e.g. 1, "
+        "settles a bed for a quick comparison of two versions in a fraction of the time",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    bed_cfg: dict[str, object] = {"grains": args.grains, "seed": 0}
+    if args.settle_ke is not None:
+        bed_cfg["settle_ke"] = args.settle_ke
     cores = available_threads()
     cfg = RunConfig.model_validate(
         {
-            "bed": {"grains": args.grains, "seed": 0},
+            "bed": bed_cfg,
             "container": {"width": args.width},
             "drag": {"speed": 1.03, "depth": 0.0375, "travel": min(0.81, 0.6 * args.width)},
             "numerics": {"threads": cores, "dt_fraction": 50.0},  # the recorded case

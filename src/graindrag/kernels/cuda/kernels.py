@@ -360,7 +360,7 @@ def k_sums(off, act, opt, flag, rec, cidx, ovr, ovj, prims, poff, foff, qoff, is
     """One block per system: worst overlap, and the intruder sums in grain index order.
 
     The contacts are compacted in index order (per-thread contiguous chunks and their
-    prefix sum), then one thread accumulates them as :func:`..engine.intruder_forces` does,
+    prefix sum), then one thread accumulates them as :func:`..body.intruder_forces` does,
     so the sums are deterministic and independent of the rest of the batch.
     """
     s = cuda.blockIdx.x
