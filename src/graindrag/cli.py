@@ -31,6 +31,7 @@ from rich.progress import (
 from rich.table import Table
 
 from . import cli_options as opts
+from .backend import describe as describe_backends
 from .cli_errors import fail as _fail
 from .config import RunConfig
 from .motion import mode_names_text
@@ -161,9 +162,7 @@ def run(
     threads: opts.Threads = None,
     dt: opts.Dt = None,
     far_field: opts.FarField = None,
-    backend: Annotated[
-        str | None, Opt(help="engine: cpu, or cuda (experimental, needs an NVIDIA GPU)")
-    ] = None,
+    backend: Annotated[str | None, Opt(help=describe_backends())] = None,
     out: Annotated[Path | None, Opt(help="result file (NetCDF)")] = None,
     config: opts.ConfigFile = None,
     set_: opts.SetItems = None,

@@ -59,6 +59,8 @@ from pydantic import (
 from pydantic.json_schema import JsonSchemaValue
 from pydantic_core import core_schema
 
+from .backend import BackendName
+from .backend import describe as describe_backends
 from .units import to_si
 
 if TYPE_CHECKING:
@@ -445,9 +447,7 @@ class Numerics(Section):
         description="wake when the net contact force departs by this fraction of the load scale",
     )
     freeze_interval: Time = Field(1e-3, gt=0.0, le=10.0, description="time between freeze checks")
-    backend: Literal["cpu", "cuda"] = Field(
-        "cpu", description="engine: cpu (Numba threads) or cuda (experimental, numba-cuda GPU)"
-    )
+    backend: BackendName = Field("cpu", description=describe_backends())
 
 
 class RunConfig(Section):

@@ -19,6 +19,7 @@ from typing import Annotated, Any
 import typer
 
 from .. import cli_options as opts
+from ..backend import BACKENDS
 from ..cli_errors import fail as _fail
 
 Opt = typer.Option
@@ -71,7 +72,7 @@ def sweep(
     json_: opts.JsonFlag = False,
     quiet: opts.QuietFlag = False,
     backend: Annotated[
-        str | None, Opt(help="engine of every run: cpu, or cuda (experimental)")
+        str | None, Opt(help="engine of every run: " + ", ".join(BACKENDS))
     ] = None,
     batch: Annotated[
         int | None, Opt(help="with --backend cuda: runs at a time in one GPU batch (no Dask)")
