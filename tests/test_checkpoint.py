@@ -174,13 +174,18 @@ def test_damaged_checkpoint_is_refused(tmp_path) -> None:
 
 
 def test_resume_of_a_finished_run_does_no_work(reference, env) -> None:
-    t0 = time.perf_counter()
+    before = (reference.stat().st_mtime_ns, reference.read_bytes())
     done = subprocess.run(
         _cmd(reference, "--resume", "--json"), env=env, capture_output=True, text=True, timeout=600
     )
     assert done.returncode == 0, done.stderr
     assert '"drag_mean"' in done.stdout
-    assert time.perf_counter() - t0 < 60  # no simulation: only start-up
+    # no simulation: the result file is neither rewritten nor checkpointed, and the summary
+    # is the stored run's own (a run done now would report its own wall time and steps)
+    assert (reference.stat().st_mtime_ns, reference.read_bytes()) == before
+    assert not (reference.parent / (reference.name + ".ckpt")).exists()
+    summary, attrs = json.loads(done.stdout), read_result(reference).attrs
+    assert summary["wall_s"] == attrs["wall_s"] and summary["steps"] == attrs["steps"]
 
 
 SETTLE_CFG = {

@@ -69,16 +69,15 @@ def _files(out: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory) -> tuple[Path, dict, float]:
+def finished(tmp_path_factory) -> tuple[Path, dict]:
     """The tiny study (2 speeds x 2 seeds) run once by the CLI on its own 2-worker cluster."""
     out = tmp_path_factory.mktemp("sweep") / "tiny"
-    t0 = time.perf_counter()
     summary, _ = _sweep_cli(out)
-    return out, summary, time.perf_counter() - t0
+    return out, summary
 
 
 def test_tiny_study_completes_on_local_cluster(finished) -> None:
-    out, summary, _ = finished
+    out, summary = finished
     assert summary == {
         "runs_total": 4,
         "runs_done_now": 4,
@@ -95,14 +94,20 @@ def test_tiny_study_completes_on_local_cluster(finished) -> None:
 def test_second_invocation_does_no_work(finished, tmp_path) -> None:
     out = tmp_path / "tiny"
     shutil.copytree(finished[0], out)
-    before = {n: (out / "runs" / n).stat().st_mtime_ns for n in EXPECTED}
-    t0 = time.perf_counter()
+
+    def stamps() -> dict[str, int]:  # every run file and bed, by name
+        return {p.name: p.stat().st_mtime_ns for d in ("runs", "beds") for p in (out / d).iterdir()}
+
+    before = stamps()
     summary, proc = _sweep_cli(out)
     assert summary["runs_done_now"] == 0 and summary["runs_skipped"] == 4
     assert summary["runs_total"] == 4
-    assert {n: (out / "runs" / n).stat().st_mtime_ns for n in EXPECTED} == before
-    # nothing to do: no cluster is started, so it is much faster than the first sweep
-    assert time.perf_counter() - t0 < finished[2]
+    assert "4 runs: 0 done now, 4 already done, 0 failed" in proc.stderr
+    # no run file rewritten, no bed settled
+    assert stamps() == before
+    # nothing to do, so no cluster is needed: a scheduler nobody listens on is never contacted
+    summary, _ = _sweep_cli(out, "--scheduler", "tcp://127.0.0.1:9")
+    assert summary["runs_skipped"] == 4
     # --out alone resumes the study recorded in study.json
     args = [sys.executable, "-m", "graindrag", "sweep", "--out", str(out), "--json"]
     again = subprocess.run(args, capture_output=True, text=True, timeout=120)
