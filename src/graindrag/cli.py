@@ -79,11 +79,23 @@ def _table(values: dict[str, Any], title: str) -> Table:
     return table
 
 
+#: summary keys that only a frozen far field fills: a live one integrates every grain, so its
+#: moving fraction is 1 and it freezes and wakes nothing
+FROZEN_FIELD_KEYS = ("moving_fraction_mean", "frozen_events", "wake_events", "wake_rebuilds")
+
+
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
+    """The run's summary: every key as JSON (the ``--json`` keys never change), or a table of
+    the rows that apply to this run (no frozen-field counters for a live far field, no empty
+    values)."""
     if as_json:
         print(json.dumps(_json_clean(summary), sort_keys=False))
         return
-    Console().print(_table(summary, "graindrag run"))
+    live = summary.get("far_field") != "frozen"
+    rows = {
+        k: v for k, v in summary.items() if v is not None and not (live and k in FROZEN_FIELD_KEYS)
+    }
+    Console().print(_table(rows, "graindrag run"))
 
 
 def execute(
@@ -238,10 +250,12 @@ def run(
     )
 
 
+#: the demo's run: it stops with the circle mid-box (its front 15 cm short of the right wall),
+#: so the snapshot shows the flow around the body, not a heap against the wall
 DEMO = {
     "grains": 4000,
     "width": "40 cm",
-    "travel": "30 cm",
+    "travel": "20 cm",
     "speed": "103 cm/s",
     "depth": "3.75 cm",
     "shape": "circle",

@@ -331,15 +331,19 @@ def plot_profiles(ds: xr.Dataset) -> Figure:
 
 
 def demo_figure(ds: xr.Dataset, index: int = -1) -> Figure:
-    """One overview figure: drag and lift time series (left) and snapshot ``index`` with the
-    angular profiles (right); without snapshots the right side shows only the profiles."""
-    fig = Figure(figsize=(15.0, 5.5), layout="constrained")
-    left, right = fig.subfigures(1, 2, width_ratios=(1.0, 1.7))  # type: ignore[misc]  # an array
+    """One overview figure: snapshot ``index`` coloured by grain speed across the top (the
+    flow around the body: grains pushed ahead, thrown over it, the cavity behind it), drag and
+    lift time series (bottom left) and the angular profiles (bottom right); without snapshots
+    only the bottom row."""
+    has_snapshot = "snapshot" in ds.dims and ds.sizes["snapshot"] > 0
+    fig = Figure(figsize=(11.0, 8.5) if has_snapshot else (11.0, 4.0), layout="constrained")
+    bottom = fig
+    if has_snapshot:
+        top, bottom = fig.subfigures(2, 1, height_ratios=(1.2, 1.0))  # type: ignore[misc]
+        draw_snapshot(top, top.subplots(), ds, index, None, "speed")
+    left, right = bottom.subfigures(1, 2, width_ratios=(1.7, 1.0))  # type: ignore[misc]
     _draw_time_series(left, ds)
-    if "snapshot" in ds.dims and ds.sizes["snapshot"] > 0:
-        _draw_snapshot_panel(right, ds, index, None, "force")
-    else:
-        _draw_profile_pair(right, ds, right.add_gridspec(1, 1)[0])
+    _draw_profile_pair(right, ds, right.add_gridspec(1, 1)[0])
     return fig
 
 
