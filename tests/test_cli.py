@@ -41,6 +41,7 @@ KEYS = (
 )
 
 
+@pytest.mark.slow
 def test_run_json_end_to_end(tmp_path) -> None:
     out = tmp_path / "r.nc"
     env = {**os.environ, "GRAINDRAG_CACHE": str(tmp_path / "cache")}

@@ -60,6 +60,7 @@ def combined(study):
     return combine(study)
 
 
+@pytest.mark.slow
 def test_every_figure_with_its_series(study, combined) -> None:
     results = {r.name: r for r in draw_all(study, keep=True, data=combined)}
     assert list(results) == list(FIGURES) and len(FIGURES) == 24
@@ -101,6 +102,7 @@ def test_missing_data_skips_with_a_reason(study, combined, client) -> None:
     assert one["fig03"].skipped is None and one["fig22"].skipped is not None
 
 
+@pytest.mark.slow
 def test_figures_cli_against_froude(study, combined) -> None:
     res = CliRunner().invoke(app, ["figures", str(study), "--vs", "fr", "--only", "fig03,fig17"])
     assert res.exit_code == 0, res.output
@@ -112,6 +114,7 @@ def test_figures_cli_against_froude(study, combined) -> None:
     assert bad.exit_code == 2 and "fig99" in bad.output
 
 
+@pytest.mark.slow
 def test_report_cli(study) -> None:
     res = CliRunner().invoke(app, ["report", str(study)])
     assert res.exit_code == 0, res.output

@@ -132,6 +132,7 @@ def test_half_written_file_is_redone(finished, tmp_path, client) -> None:
     assert {n: (out / "runs" / n).stat().st_mtime_ns for n in others} == others
 
 
+@pytest.mark.slow
 def test_killed_worker_is_rescheduled(tmp_path, client) -> None:
     out = tmp_path / "killed"
     cloudpickle.register_pickle_by_value(study_faults)  # workers cannot import tests/
