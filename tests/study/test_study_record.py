@@ -54,6 +54,7 @@ def exported(copied):
     return out, result, full_tables, full_figs
 
 
+@pytest.mark.slow
 def test_runs_csv_has_the_issue_columns_and_the_run_values(exported, grid_study) -> None:
     out, result, full, _ = exported
     assert result["runs"] == 24 and result["extracts"] >= 1
@@ -90,6 +91,7 @@ def _same_table(a: pd.DataFrame, b: pd.DataFrame, name: str) -> None:
             assert list(x) == list(y), f"{name}.{col}"
 
 
+@pytest.mark.slow
 def test_report_from_the_record_alone_matches_the_full_study(exported) -> None:
     out, _, full, _ = exported
     compact = an.report_tables(out)
@@ -117,6 +119,7 @@ def _drawn(fig) -> list[np.ndarray]:
     return arrays
 
 
+@pytest.mark.slow
 def test_figures_from_the_record_alone_match_the_full_study(exported) -> None:
     out, _, _, full = exported
     compact = {r.name: r for r in draw_all(out, keep=True, out=out)}
@@ -137,6 +140,7 @@ def test_figures_from_the_record_alone_match_the_full_study(exported) -> None:
     assert (out / "figures" / "fig15_fr.png").is_file()
 
 
+@pytest.mark.slow
 def test_export_refuses_bad_input(exported, grid_study, tmp_path) -> None:
     out, *_ = exported
     runner = CliRunner()
@@ -281,6 +285,7 @@ def _study_of_seed(grid_study: Path, seed: int, out: Path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_record_grows_by_merging_new_seeds_into_it(grid_study, tmp_path) -> None:
     """Seed 0 exported, its run files gone, seed 1 merged in: the same runs.csv, report tables
     and averages (profiles and fields included) as the export of both seeds at once."""
@@ -320,6 +325,7 @@ def test_a_record_grows_by_merging_new_seeds_into_it(grid_study, tmp_path) -> No
     assert [r.skipped for r in drawn] == [None, None]
 
 
+@pytest.mark.slow
 def test_a_study_going_on_after_a_merge_merges_again(grid_study, tmp_path) -> None:
     """A study sharing runs with the record (a sweep that went on after an export) adds only
     its new runs: the result equals the export of all; a shared run that differs, or other
