@@ -40,6 +40,8 @@ _PUBLIC = {
     "load_bed": "bed",
     "save_bed": "bed",
     "InputError": "overrides",
+    "register_shape": "shapes",
+    "register_mode": "motion",
 }
 
 __all__ = [
@@ -61,6 +63,8 @@ __all__ = [
     "load_bed",
     "make_outline",
     "read_result",
+    "register_mode",
+    "register_shape",
     "run",
     "save_bed",
     "segment",
@@ -73,7 +77,9 @@ if TYPE_CHECKING:
     from .intruder import Outline, arc, ellipse_piece, make_outline, segment
     from .io import read_result
     from .measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
+    from .motion import register_mode
     from .overrides import InputError
+    from .shapes import register_shape
     from .simulation import Simulation
 
 

@@ -33,7 +33,7 @@ damping and friction (at most ``mu F_n``), and the friction of resting contacts 
 to ``2 mu F_n``; so ``wake_fraction`` must exceed ``2 mu``. The default 0.25 lets a frozen
 pile collapse as the live one does (0.5 leaves part of the heap frozen); in a drag it
 wakes the edge of the frozen region so often that the rebuilds cost what freezing saves
-(docs/performance.md).
+(docs/performance/far-field.md).
 """
 
 from __future__ import annotations
