@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -319,3 +320,9 @@ def _physical_attrs(common: dict[str, Any]) -> dict[str, float]:
     f = float(common.get("config.grains.fraction_small", 0.5))
     small, large = sorted(float(x) for x in d)
     return {"gravity": g, "d_intruder": d_i, "d_grain_mean": f * small + (1.0 - f) * large}
+
+
+def _frame(ds: xr.Dataset, columns: Sequence[str]):
+    """A flat table (pandas DataFrame) of ``columns`` over the dataset's dims."""
+    df = ds[list(columns)].to_dataframe().reset_index()
+    return df

@@ -18,9 +18,13 @@ sweep asked for. A ``study.json`` written before ``sweeps`` existed reads as its
 
 from __future__ import annotations
 
+import json
+import math
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .spec import StudySpec, SweepGrid, run_name
 
@@ -132,3 +136,19 @@ def read_spec(out: Path) -> StudySpec | None:
     return StudySpec.model_validate_json(path.read_text())
 
 
+def _settle_cost_per_grain(study_dir: Path) -> float:
+    """Mean core-seconds per grain of the beds this study settled (``beds/settle-*.json``):
+    CPU time where recorded, else wall time x threads.
+
+    A quick-scale bed has the full-scale height, so it settles for about as long in simulated
+    time and its cost scales with the number of grains.
+    """
+    costs = []
+    for path in sorted((study_dir / BEDS_DIR).glob(f"{SETTLE_PREFIX}*.json")):
+        try:
+            rec = json.loads(path.read_text())
+            core_s = rec["cpu_s"] if "cpu_s" in rec else rec["wall_s"] * rec["threads"]
+            costs.append(float(core_s) / float(rec["grains"]))
+        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+            continue
+    return float(np.mean(costs)) if costs else math.nan

@@ -47,9 +47,8 @@ import xarray as xr
 
 from ..io import ENGINE
 from ..physics import froude
-from .combine import FIELDS, PROFILES, combine
-from .directory import RUNS_DIR
-from .report import _frame, _settle_cost_per_grain
+from .combine import FIELDS, PROFILES, _frame, combine
+from .directory import RUNS_DIR, _settle_cost_per_grain
 from .seeds import _seed_mean_sem, average
 from .spec import load_plugins
 

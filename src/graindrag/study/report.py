@@ -8,9 +8,7 @@ from the study's measured throughput.
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +16,8 @@ import numpy as np
 import xarray as xr
 
 from ..experiment import SUMMARY_SERIES
-from .combine import EXTRA_SCALARS, SERIES_SCALARS, combine
-from .directory import BEDS_DIR, SETTLE_PREFIX
+from .combine import EXTRA_SCALARS, SERIES_SCALARS, _frame, combine
+from .directory import _settle_cost_per_grain
 from .features import curve_features, trail_onset
 from .fits import fit_drag_depth, fit_drag_power, fit_drag_speed, fit_lift_speed
 from .seeds import average, seed_consistency_table
@@ -27,35 +25,11 @@ from .seeds import average, seed_consistency_table
 __all__ = ["cost_table", "load_study", "report_tables", "write_report"]
 
 
-def _frame(ds: xr.Dataset, columns: Sequence[str]):
-    """A flat table (pandas DataFrame) of ``columns`` over the dataset's dims."""
-    df = ds[list(columns)].to_dataframe().reset_index()
-    return df
-
-
 def _features_frame(avg: xr.Dataset, var: str, along: str):
     """:func:`curve_features` as a flat table, without the rows too short to have any."""
     feats = curve_features(avg, var, along)
     df = _frame(feats, [str(n) for n in feats.data_vars])
     return df[df["n_points"] >= 3].reset_index(drop=True)
-
-
-def _settle_cost_per_grain(study_dir: Path) -> float:
-    """Mean core-seconds per grain of the beds this study settled (``beds/settle-*.json``):
-    CPU time where recorded, else wall time x threads.
-
-    A quick-scale bed has the full-scale height, so it settles for about as long in simulated
-    time and its cost scales with the number of grains.
-    """
-    costs = []
-    for path in sorted((study_dir / BEDS_DIR).glob(f"{SETTLE_PREFIX}*.json")):
-        try:
-            rec = json.loads(path.read_text())
-            core_s = rec["cpu_s"] if "cpu_s" in rec else rec["wall_s"] * rec["threads"]
-            costs.append(float(core_s) / float(rec["grains"]))
-        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
-            continue
-    return float(np.mean(costs)) if costs else math.nan
 
 
 def cost_table(ds: xr.Dataset) -> dict[str, float | str]:
