@@ -220,3 +220,17 @@ def test_a_new_protocol_is_a_subclass(bed_cache, tmp_path) -> None:
     with pytest.raises(ValueError, match="right wall"):
         DragExperiment(build_config({**SMALL, "travel": 0.5}))
     assert _Hold(build_config({**SMALL, "travel": 0.5})).dt > 0
+
+
+def test_a_protocol_must_say_how_it_starts_records_and_summarises() -> None:
+    """The base class is abstract: a subclass missing one of the protocol's four parts is
+    refused when it is made, naming the part, not at the first step of a run."""
+
+    class _Partial(Experiment):
+        def step_speed(self) -> float:
+            return 1.0
+
+    with pytest.raises(TypeError, match="builtin_recorders|start|summarise"):
+        _Partial(build_config({}))
+    with pytest.raises(TypeError, match="abstract"):
+        Experiment(build_config({}))  # type: ignore[abstract]

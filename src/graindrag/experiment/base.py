@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -45,7 +46,7 @@ BedSource = SettledBed | str | os.PathLike[str]
 Observer = Callable[[Simulation], None]
 
 
-class Experiment:
+class Experiment(ABC):
     """One run of a protocol described by a :class:`RunConfig`; ``run()`` executes it.
 
     ``observers``: your own recorders (see :mod:`graindrag.measure.protocol`), called every
@@ -109,25 +110,26 @@ class Experiment:
         """Refuse a configuration this protocol cannot run (ValueError naming the parameter
         and its allowed range), before any simulation. Each protocol checks its own
         parameters only; :class:`RunConfig` checks what all share."""
+        return None  # by default a protocol has no parameters of its own to check
 
+    @abstractmethod
     def step_speed(self) -> float:
         """The relative speed at which the step's contact time t_c is taken."""
-        raise NotImplementedError
 
     def protocol_params(self) -> dict[str, Any]:
         """The protocol's own parameters besides ``cfg``: a checkpoint belongs to a run only
         if they are equal."""
         return {"name": self.name}
 
+    @abstractmethod
     def start(self, settle_wall: float | None) -> tuple[Simulation, dict[str, Any]]:
         """A fresh run's Simulation, ready for the step loop, and its plan: a dict of plain
         values with at least ``start_step``, ``steps`` and ``every`` (the sample interval in
         steps), stored as is in checkpoints."""
-        raise NotImplementedError
 
+    @abstractmethod
     def builtin_recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
         """The protocol's own recorders for ``plan``."""
-        raise NotImplementedError
 
     def watchers(self, plan: dict[str, Any], recorders: dict[str, Recorder]) -> dict[str, Any]:
         """Observers called every sample after the recorders that end the loop early by
@@ -143,11 +145,11 @@ class Experiment:
         """Variables computed from the merged recorders' dataset (default: none)."""
         return ds
 
+    @abstractmethod
     def summarise(
         self, ds: xr.Dataset, sim: Simulation, plan: dict[str, Any], spent: dict[str, float]
     ) -> dict[str, Any]:
         """The run's summary; ``spent``: the clocks (see ``_RunClock.totals``)."""
-        raise NotImplementedError
 
     # ------------------------------------------------------------------ shared parts
     def recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
