@@ -103,6 +103,7 @@ class Experiment(ABC):
             self.bed, self.bed_source = load_bed(bed), str(bed)
         self.dt_speed = self.step_speed()
         self.dt = step_dt(cfg, self.dt_speed)
+        self.check_setup()
 
     # ------------------------------------------------------------------ the protocol
     @classmethod
@@ -111,6 +112,11 @@ class Experiment(ABC):
         and its allowed range), before any simulation. Each protocol checks its own
         parameters only; :class:`RunConfig` checks what all share."""
         return None  # by default a protocol has no parameters of its own to check
+
+    def check_setup(self) -> None:
+        """Refuse what this protocol cannot run with the bed and outline it was given, once
+        they are known (before any simulation). Default: nothing to check."""
+        return None
 
     @abstractmethod
     def step_speed(self) -> float:

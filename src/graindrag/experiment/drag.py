@@ -13,8 +13,6 @@ of travel and carry a standard error from block averaging (``measure.block_count
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -30,12 +28,11 @@ from ..bed import (
     surface_upper_bound,
 )
 from ..config import RunConfig
-from ..intruder import Outline
 from ..measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder
 from ..motion import get_mode, motion_from_config
 from ..physics import froude, hertz_contact_time
 from ..simulation import Simulation
-from .base import BedSource, Experiment, Observer, Progress
+from .base import Experiment, Observer
 from .loop import StopRun
 from .planning import check_path_depth, drag_plan, dt_speed, snapshot_samples
 from .results import (
@@ -81,26 +78,15 @@ class DragExperiment(Experiment):
     title = "graindrag drag run"
     source = "graindrag 2D soft-sphere DEM (Potiguar & Ding, PRE 88, 012204 (2013))"
 
-    def __init__(
-        self,
-        cfg: RunConfig,
-        *,
-        cache: str | os.PathLike[str] | None = None,
-        use_cache: bool = True,
-        progress: Progress | None = None,
-        observers: Sequence[Recorder] = (),
-        bed: BedSource | None = None,
-        outline: Outline | None = None,
-    ) -> None:
-        if bed is not None and cfg.bed.insertion != "carve":
+    def check_setup(self) -> None:
+        """A given bed needs carving; the intruder's depth and path must fit the bed (its
+        surface, or before settling the highest it can settle to)."""
+        cfg = self.cfg
+        if self.bed is not None and cfg.bed.insertion != "carve":
             raise BedError(
                 "a given bed needs bed.insertion='carve' (settle_with settles a new bed "
                 f"around the intruder), got {cfg.bed.insertion!r}"
             )
-        super().__init__(
-            cfg, cache=cache, use_cache=use_cache, progress=progress, observers=observers,
-            bed=bed, outline=outline,
-        )  # fmt: skip
         if self.bed is not None:
             check_depth(cfg, self.outline, self.bed.surface_height)
             check_path_depth(cfg, self.outline, self.bed.surface_height)
