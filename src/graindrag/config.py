@@ -1091,6 +1091,38 @@ class Numerics(Section):
     backend: BackendName = Field("cpu", description=describe_backends())
 
 
+#: The [drag] fields a further body may set ([[body]] drag = {...}); the others (travel,
+#: duration, stop_speed) are the run's.
+BODY_DRAG_FIELDS = (
+    "speed", "depth", "direction", "start_x", "motion", "force", "spring_k", "launch_velocity",
+    "spin", "gravity_on_intruder", "lock", "intruder_density", "intruder_thickness",
+    "intruder_mass", "intruder_inertia", "slip", "path",
+)  # fmt: skip
+#: Fields of one motion mode: a body with another mode than [drag]'s does not inherit them.
+_MODE_FIELDS = ("force", "spring_k", "launch_velocity", "lock", "slip", "path")
+
+
+class BodySpec(Section):
+    """A further rigid body (``[[body]]``): its shape, placement and motion.
+
+    ``intruder`` and ``drag`` are tables of ``[intruder]`` and ``[drag]`` fields for this
+    body; what they leave out the body takes from ``[intruder]`` and ``[drag]`` (nothing
+    from ``[intruder]`` if it names another shape, no mode fields from ``[drag]`` if it
+    names another motion). Its ``drag.depth`` is below the settled surface, as the first
+    body's. ``fixed`` holds it in place (an obstacle).
+    """
+
+    name: str | None = Field(None, description="label in the result file; default body1 ...")
+    intruder: dict[str, Any] = Field(
+        default_factory=dict, description="its [intruder] fields (shape, diameter ...)"
+    )
+    drag: dict[str, Any] = Field(
+        default_factory=dict,
+        description="its placement and motion: [drag] fields " + ", ".join(BODY_DRAG_FIELDS),
+    )
+    fixed: bool = Field(False, description="held in place, not moving at all (an obstacle)")
+
+
 class RunConfig(Section):
     """Everything one drag run needs."""
 
@@ -1102,6 +1134,10 @@ class RunConfig(Section):
     drag: Drag = Drag()
     measure: Measure = Measure()
     numerics: Numerics = Numerics()
+    body: list[BodySpec] = Field(
+        default_factory=list,
+        description="further bodies after the intruder ([[body]] tables; docs/bodies.md)",
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -1123,6 +1159,84 @@ class RunConfig(Section):
                 "numerics.far_field='live'"
             )
         return self
+
+    @model_validator(mode="after")
+    def _bodies(self) -> RunConfig:
+        """Each further body's own configuration must be valid and need no finer step."""
+        if not self.body:
+            return self
+        if self.bed.insertion != "carve":
+            raise ValueError(
+                f"[[body]] needs bed.insertion='carve' (the bed is settled once, then every "
+                f"body carved out of it), got {self.bed.insertion!r}"
+            )
+        if self.numerics.far_field != "live" or self.numerics.backend != "cpu":
+            raise ValueError(
+                "[[body]]: several bodies need numerics.far_field='live' and "
+                "numerics.backend='cpu'"
+            )
+        if self.contact.law == "spring":
+            raise ValueError(
+                "[[body]]: several bodies are not available with contact.tangential='spring' "
+                "(its history keeps one intruder slot per grain); use coulomb or regularized"
+            )
+        for k in range(len(self.body)):
+            self.body_config(k + 1)
+        return self
+
+    def body_name(self, body: int) -> str:
+        """The label of body ``body`` (0 the intruder, k the k-th ``[[body]]``)."""
+        if body == 0:
+            return "intruder"
+        return self.body[body - 1].name or f"body{body}"
+
+    def body_config(self, body: int) -> RunConfig:
+        """The run as body ``body`` (1 the first ``[[body]]``) sees it: this configuration
+        with its ``[intruder]`` and ``[drag]`` merged as :class:`BodySpec` says. Refuses a
+        bad body with a ValueError naming it and the field."""
+        spec = self.body[body - 1]
+        label = f"[[body]] {body} ({self.body_name(body)})"
+        unknown = sorted(set(spec.drag) - set(BODY_DRAG_FIELDS))
+        if unknown:
+            raise ValueError(
+                f"{label}: drag.{unknown[0]} is the run's, not a body's; a body may set "
+                + ", ".join(BODY_DRAG_FIELDS)
+            )
+        intruder = self.intruder.model_dump(exclude_unset=True)
+        if spec.intruder.get("shape", self.intruder.shape) != self.intruder.shape:
+            intruder = {}
+        drag = {
+            k: v for k, v in self.drag.model_dump(exclude_unset=True).items()
+            if k in BODY_DRAG_FIELDS
+        }  # fmt: skip
+        if spec.fixed or spec.drag.get("motion", self.drag.motion) != self.drag.motion:
+            drag = {k: v for k, v in drag.items() if k not in (*_MODE_FIELDS, "motion", "spin")}
+        drag.update(spec.drag)
+        if spec.fixed:
+            if spec.drag.keys() - {"start_x", "depth"}:
+                raise ValueError(f"{label}: a fixed body takes drag.start_x and drag.depth only")
+            drag["motion"] = "velocity"
+        drag.update(
+            {k: getattr(self.drag, k) for k in ("travel", "duration", "stop_speed")
+             if getattr(self.drag, k) is not None}
+        )  # fmt: skip
+        data = {
+            **self.model_dump(exclude={"intruder", "drag", "body"}),
+            "intruder": {**intruder, **spec.intruder},
+            "drag": drag,
+        }
+        try:
+            cfg = RunConfig.model_validate(data)
+        except ValidationError as exc:
+            raise ValueError(f"{label}: {validation_message(exc)}") from None
+        if not spec.fixed and dt_speed_of(cfg) > dt_speed_of(self) * (1 + 1e-12):
+            raise ValueError(
+                f"{label}: drag.speed={cfg.drag.speed:g} m/s needs a step made for "
+                f"{dt_speed_of(cfg):g} m/s, the run's is made for {dt_speed_of(self):g} m/s "
+                "(the intruder's drag.speed): set numerics.dt_speed >= "
+                f"{dt_speed_of(cfg):g} m/s"
+            )
+        return cfg
 
     def resolved_travel(self) -> float:
         return self.drag.travel if self.drag.travel is not None else 270 * self.grains.d_small
@@ -1256,6 +1370,12 @@ class RunConfig(Section):
             )
 
 
+def dt_speed_of(cfg: RunConfig) -> float:
+    """Relative speed at which a run's step t_c is taken: ``numerics.dt_speed`` or
+    max(2 V, 1 m/s) (see graindrag.experiment.planning.dt_speed)."""
+    return cfg.numerics.dt_speed or max(2.0 * cfg.drag.speed, 1.0)
+
+
 def validation_message(exc: ValidationError) -> str:
     """One line per problem of a pydantic error, each starting with the field's dotted name."""
     lines = []
@@ -1271,6 +1391,8 @@ def flatten_for_attrs(cfg: BaseModel, prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, value in cfg:
         key = f"{prefix}{name}"
+        if key == "body" and not value:
+            continue  # one body: the file of a run without [[body]] stays as it was
         if isinstance(value, BaseModel):
             out.update(flatten_for_attrs(value, key + "."))
         elif value is None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -31,6 +31,7 @@ from .kernels import contact as law
 from .kernels import engine
 from .kernels.diagnostics import contact_counts, elastic_energy, max_overlap_ratio
 from .kernels.layout import (
+    BODY_CONTACT,
     D_I,
     D_J,
     D_VALUE,
@@ -77,6 +78,8 @@ _LAWS = {"coulomb": law.COULOMB, "regularized": law.REGULARIZED, "spring": law.S
 _ROLLING = {"none": law.ROLL_NONE, "sds": law.ROLL_SDS, "constant": law.ROLL_CONSTANT}
 #: The spring law's contact history (canonical form, kernels/spring.py).
 _HISTORY = ("hkey", "hval", "hoff", "bhist")
+#: What the step loop changes of the further bodies (kernels/bodies.py).
+_BODY_STATE = ("bist", "bmpar", "bacc", "bfaces", "bprof")
 
 
 class SimulationBlowup(RuntimeError):
@@ -116,6 +119,21 @@ def check_dt(dt: float, m_small: float, kappa: float, speed: float) -> None:
 
 
 @dataclass
+class Body:
+    """A further rigid body of a :class:`Simulation` (after the intruder, the first body):
+    its outline, where it starts, and how it moves (:class:`~graindrag.motion.Motion`;
+    default: carried at ``velocity``). Bodies touch grains, never each other."""
+
+    outline: Outline
+    position: tuple[float, float]
+    velocity: tuple[float, float] = (0.0, 0.0)
+    angle: float = 0.0
+    spin: float = 0.0
+    motion: Motion | None = None
+    name: str = ""
+
+
+@dataclass
 class _Scheduled:
     callback: Observer
     every: int
@@ -143,6 +161,7 @@ class Simulation:
         intruder_angle: float = 0.0,
         intruder_spin: float = 0.0,
         grain_mass: float | None = None,
+        bodies: Sequence[Body] = (),
     ) -> None:
         contact = contact or Contact()
         numerics = numerics or Numerics()
@@ -241,11 +260,67 @@ class Simulation:
         self.par[engine.PAR_FZ_EVERY] = max(round(numerics.freeze_interval / self.dt), 1)
         if numerics.far_field == "frozen":
             self._check_frozen(numerics, contact)
+        self._set_bodies(list(bodies))
         self._observers: list[_Scheduled] = []
         self._fresh = True
         self._engine_advance = engine_for(numerics, contact)
 
     # ----------------------------------------------------------------- set-up helpers
+    def _set_bodies(self, bodies: list[Body]) -> None:
+        """The arrays of the bodies after the first (:mod:`graindrag.kernels.bodies`)."""
+        if bodies:
+            self._check_bodies(bodies)
+        self.bodies = bodies
+        nb = len(bodies)
+        prims = [np.ascontiguousarray(b.outline.prims, dtype=np.float64) for b in bodies]
+        self.bprims = np.concatenate(prims) if prims else np.zeros((0, 8))
+        self.boff = np.concatenate([[0], np.cumsum([p.shape[0] for p in prims])]).astype(np.int64)
+        nfaces = max([int(p[:, 7].max()) + 1 for p in prims], default=1)
+        self.bist = np.zeros((nb, N_IST))
+        self.bacc = np.zeros((nb, N_ACC))
+        self.bfaces = np.zeros((nb, nfaces, N_PROF))
+        self.bprof = np.zeros((nb, self.prof.shape[0], N_PROF))
+        self.breach = np.array([b.outline.bounding_radius for b in bodies], dtype=np.float64)
+        self.body_motions = [b.motion if b.motion is not None else Motion() for b in bodies]
+        self.bmpar = np.zeros((nb, 0))
+        for k, b in enumerate(bodies):
+            row = self.bist[k]
+            row[I_X], row[I_Y] = b.position
+            row[I_VX], row[I_VY] = b.velocity
+            row[I_ANGLE] = b.angle
+            row[I_OMEGA] = b.spin
+            row[I_ANCHOR_X], row[I_ANCHOR_Y] = b.position
+        self._pack_body_motions()
+
+    def _check_bodies(self, bodies: list[Body]) -> None:
+        """Further bodies need a first one, the CPU engine, the live far field and a tangential
+        law without per-grain intruder history."""
+        if self.intruder is None:
+            raise ValueError("body: further bodies need an intruder (the first body)")
+        if self.numerics.backend != "cpu":
+            raise ValueError(
+                f"body: several bodies run on numerics.backend='cpu' only, got "
+                f"{self.numerics.backend!r}"
+            )
+        if self.numerics.far_field == "frozen":
+            raise ValueError(
+                "body: several bodies need numerics.far_field='live' (the frozen far field "
+                "keeps one body's neighbourhood awake)"
+            )
+        if self.contact.law == "spring":
+            raise ValueError(
+                "body: several bodies are not available with contact.tangential='spring' "
+                "(its history keeps one slot per grain for one body); use coulomb or regularized"
+            )
+
+    def _pack_body_motions(self) -> None:
+        """``bmpar``: each further body's motion vector, rows padded to the longest."""
+        vectors = [m.vector() for m in self.body_motions]
+        width = max([v.size for v in vectors], default=0)
+        self.bmpar = np.zeros((len(vectors), width))
+        for k, v in enumerate(vectors):
+            self.bmpar[k, : v.size] = v
+
     @staticmethod
     def _contact_table(c: Contact, grain_mass: float, m_small: float) -> np.ndarray:
         """One row of contact parameters per interaction type (kernels/contact.py); the
@@ -362,11 +437,21 @@ class Simulation:
             intruder_velocity=intruder_velocity if intruder_velocity is not None else velocity,
             numerics=numerics, profile_bins=self.prof.shape[0], motion=self.motion,
             intruder_angle=float(self.ist[I_ANGLE]), intruder_spin=float(self.ist[I_OMEGA]),
-            dt_speed=self.dt_speed, grain_mass=self.grain_mass,
+            dt_speed=self.dt_speed, grain_mass=self.grain_mass, bodies=self._current_bodies(),
         )  # fmt: skip
         for name in _HISTORY:  # the spring law's contact history goes with the grains (ids)
             setattr(twin, name, getattr(self, name).copy())
         return twin
+
+    def _current_bodies(self) -> list[Body]:
+        """The further bodies where they are now, with their motions (for :meth:`copy`)."""
+        out = []
+        for k, b in enumerate(self.bodies):
+            x, y, angle, vx, vy, omega = self.body_pose(k + 1)
+            out.append(
+                Body(b.outline, (x, y), (vx, vy), angle, omega, self.body_motions[k], b.name)
+            )
+        return out
 
     def invalidate(self) -> None:
         """Call after changing the state from outside: lists and forces are redone."""
@@ -413,7 +498,8 @@ class Simulation:
             s.dyn, s.prop, self.rows, self.fz, self.frc, s.ids, self.ref, self.pairs, self.seg,
             self.buf, self.prims, self.ist, self.cp, self.opt, self.par, self.acc, self.faces,
             self.prof, self.stats, self.diag, self.mpar, self.hkey, self.hval, self.hoff,
-            self.bhist,
+            self.bhist, self.bprims, self.boff, self.bist, self.bmpar, self.bacc, self.bfaces,
+            self.bprof, self.breach,
         )  # fmt: skip
 
     def _advance(self, nsteps: int) -> None:
@@ -431,7 +517,17 @@ class Simulation:
         i = int(self.diag[D_I])
         j = int(self.diag[D_J])
         value = self.diag[D_VALUE]
+        if status == BODY_CONTACT:
+            reach = [self.par[engine.PAR_IREACH], *self.breach]
+            return (
+                f"bodies {i} and {j} met at step {step} (t = {self.time:.6g} s): their "
+                f"centres are {value:.4g} m apart, within their bounding radii "
+                f"{reach[i]:.4g} + {reach[j]:.4g} m. Contacts between bodies are not modelled: "
+                "place or move the bodies further apart."
+            )
         other = {-1: "a wall", -2: "the intruder"}.get(j, f"grain {j}")
+        if j <= -3:
+            other = f"body {-2 - j}"
         if status == OVERLAP_BLOWUP:
             what = (
                 f"grain {i} overlaps {other} by {value:.3g} of its radius "
@@ -450,7 +546,7 @@ class Simulation:
     # ----------------------------------------------------------------- exact checkpoints
     _STATE_ARRAYS = (
         "frc", "fz", "ref", "pairs", "seg", "buf", "stats", "acc", "faces", "prof", "ist",
-        "mpar", *_HISTORY,
+        "mpar", *_HISTORY, *_BODY_STATE,
     )  # fmt: skip
 
     def get_state(self) -> dict[str, object]:
@@ -474,9 +570,9 @@ class Simulation:
                 f"{self.threads}: bitwise continuation needs the same numerics.threads"
             )
         for name in self._STATE_ARRAYS:
-            if name in ("mpar", *_HISTORY) and name not in saved:
-                continue  # checkpoint from before the motion modes (prescribed velocity) or
-                # before the contact history (none)
+            if name in ("mpar", *_HISTORY, *_BODY_STATE) and name not in saved:
+                continue  # checkpoint from before the motion modes (prescribed velocity),
+                # the contact history (none) or several bodies (one)
             setattr(self, name, np.array(saved[name], copy=True))
         if self.ist.size < N_IST:  # idem: the appended rigid-body fields start at zero
             self.ist = np.concatenate([self.ist, np.zeros(N_IST - self.ist.size)])
@@ -505,18 +601,57 @@ class Simulation:
         ``velocity`` and ``spin`` are the initial (free dofs) or prescribed (locked) values.
         """
         self.motion = motion
-        self.mpar = motion.vector()
-        if velocity is not None:
-            self.set_intruder_velocity(*velocity)
-        self.ist[I_OMEGA] = spin
-        self.ist[I_ANCHOR_X], self.ist[I_ANCHOR_Y] = self.intruder_position
-        if motion.path is not None:  # the path starts here, now, at its own rates
-            self.mpar[MP_ANGLE0] = self.ist[I_ANGLE]  # the clock starts at 0 in the vector
-            vx, vy, omega = motion.path_start()
-            locks = motion.locks
-            self.ist[I_VX] = vx if "x" in locks else self.ist[I_VX]
-            self.ist[I_VY] = vy if "y" in locks else self.ist[I_VY]
-            self.ist[I_OMEGA] = omega if "rotation" in locks else spin
+        self.mpar = _start_motion(self.ist, motion, velocity, spin)
+
+    def set_body_motion(
+        self,
+        body: int,
+        motion: Motion,
+        velocity: tuple[float, float] | None = None,
+        spin: float = 0.0,
+    ) -> None:
+        """:meth:`set_motion` for body ``body`` (0 the intruder, 1... the further bodies)."""
+        if body == 0:
+            self.set_motion(motion, velocity, spin)
+            return
+        k = self._body_row(body)
+        self.body_motions[k] = motion
+        sizes = [m.vector().size for m in self.body_motions]
+        vectors = [self.bmpar[j, : sizes[j]] for j in range(len(sizes))]  # clocks kept
+        vectors[k] = _start_motion(self.bist[k], motion, velocity, spin)
+        width = max(v.size for v in vectors)
+        self.bmpar = np.zeros((len(vectors), width))
+        for j, v in enumerate(vectors):
+            self.bmpar[j, : v.size] = v
+
+    def _body_row(self, body: int) -> int:
+        if not 1 <= body <= len(self.bodies):
+            raise ValueError(f"body must be in 0..{len(self.bodies)}, got {body}")
+        return body - 1
+
+    @property
+    def body_count(self) -> int:
+        """Bodies in the bed: the intruder and the further ones (0 without an intruder)."""
+        return (self.intruder is not None) + len(self.bodies)
+
+    def body_pose(self, body: int) -> tuple[float, float, float, float, float, float]:
+        """``(x, y, angle, vx, vy, omega)`` of body ``body`` (0 the intruder)."""
+        ist = self.ist if body == 0 else self.bist[self._body_row(body)]
+        return (
+            float(ist[I_X]), float(ist[I_Y]), float(ist[I_ANGLE]),
+            float(ist[I_VX]), float(ist[I_VY]), float(ist[I_OMEGA]),
+        )  # fmt: skip
+
+    def take_body_sums(self, body: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`take_intruder_sums` of body ``body`` (0 the intruder)."""
+        if body == 0:
+            return self.take_intruder_sums()
+        k = self._body_row(body)
+        out = (self.bacc[k].copy(), self.bfaces[k].copy(), self.bprof[k].copy())
+        self.bacc[k] = 0.0
+        self.bfaces[k] = 0.0
+        self.bprof[k] = 0.0
+        return out
 
     @property
     def intruder_angle(self) -> float:
@@ -605,6 +740,30 @@ class Simulation:
     def frozen_mask(self) -> np.ndarray:
         """True for the frozen grains, in the state's (memory) order."""
         return self.fz[:, 0] != 0.0
+
+
+def _start_motion(
+    ist: np.ndarray, motion: Motion, velocity: tuple[float, float] | None, spin: float
+) -> np.ndarray:
+    """Start ``motion`` on the body state ``ist`` now; returns its motion vector.
+
+    The spring's far end starts at the reference point (zero initial load); ``velocity`` and
+    ``spin`` are the initial (free dofs) or prescribed (locked) values; a path starts here,
+    now, at its own rates.
+    """
+    mpar = motion.vector()
+    if velocity is not None:
+        ist[I_VX], ist[I_VY] = velocity
+    ist[I_OMEGA] = spin
+    ist[I_ANCHOR_X], ist[I_ANCHOR_Y] = ist[I_X], ist[I_Y]
+    if motion.path is not None:
+        mpar[MP_ANGLE0] = ist[I_ANGLE]  # the clock starts at 0 in the vector
+        vx, vy, omega = motion.path_start()
+        locks = motion.locks
+        ist[I_VX] = vx if "x" in locks else ist[I_VX]
+        ist[I_VY] = vy if "y" in locks else ist[I_VY]
+        ist[I_OMEGA] = omega if "rotation" in locks else spin
+    return mpar
 
 
 def default_threads_env() -> int | None:

@@ -29,10 +29,12 @@ from ..bed import (
 )
 from ..config import RunConfig
 from ..measure import FlowField, IntruderRecorder, Recorder, SnapshotRecorder, WallRecorder
+from ..measure.bodies import BodiesRecorder
 from ..measure.cg import CoarseGrainedField, default_width
 from ..motion import get_mode, lowest_point, motion_from_config
 from ..physics import froude, hertz_contact_time
 from ..simulation import Simulation
+from . import bodies as multi
 from .base import Experiment, Observer
 from .loop import StopRun
 from .planning import check_path_depth, drag_plan, dt_speed, snapshot_samples
@@ -86,6 +88,7 @@ class DragExperiment(Experiment):
         """A given bed needs carving; the intruder's depth and path must fit the bed (its
         surface, or before settling the highest it can settle to)."""
         cfg = self.cfg
+        self.bodies = multi.body_plans(cfg)
         if self.bed is not None and cfg.bed.insertion != "carve":
             raise BedError(
                 "a given bed needs bed.insertion='carve' (settle_with settles a new bed "
@@ -95,10 +98,12 @@ class DragExperiment(Experiment):
         if self.bed is not None:
             check_depth(cfg, self.outline, self.bed.surface_height + lift)
             check_path_depth(cfg, self.outline, self.bed.surface_height)
+            multi.check_bodies(cfg, self.bodies, self.bed.surface_height, bound=False)
         else:
             bound = surface_upper_bound(cfg)
             check_depth(cfg, self.outline, bound + lift, bound=True)  # before settling
             check_path_depth(cfg, self.outline, bound)
+            multi.check_bodies(cfg, self.bodies, bound, bound=True)
 
     def _sinkage_lift(self) -> float:
         """How far above ``surface - drag.depth`` the reference point goes: the depth of the
@@ -130,21 +135,46 @@ class DragExperiment(Experiment):
         x0 = cfg.resolved_start_x()
         base = self.settled(settle_checkpoint_wall)
         lift0 = self._sinkage_lift()  # drag.depth of a wheel: its bottom's
+        placed: list[Any] = []  # the further bodies ([[body]]), carved out with the intruder
         if cfg.bed.insertion == "carve":
             iy = check_depth(cfg, self.outline, base.surface_height + lift0)
             check_path_depth(cfg, self.outline, base.surface_height)
             state = carve(base.state, self.outline, x0, iy)
             bed = base
+            multi.check_bodies(cfg, self.bodies, base.surface_height, bound=False)
+            placed = multi.placed_bodies(self.bodies, base.surface_height)
+            multi.check_apart(cfg, (self.outline, x0, iy), self.bodies, placed, self.dt)
+            for b, p in zip(self.bodies, placed, strict=True):
+                state = carve(state, b.outline, *p.position)
         else:
             lift = self.outline.area / cfg.container.width
             iy = check_depth(cfg, self.outline, base.surface_height + lift + lift0)
             bed = self.settled(settle_checkpoint_wall, intruder=(self.outline, x0, iy))
             state = bed.state.copy()
-        sim = self._simulation(state, (x0, iy))
+        sim = self._simulation(state, (x0, iy), **self._body_kwargs(placed))
         if cfg.bed.insertion == "carve" and cfg.bed.relax_time > 0:
             sim.run(int(math.ceil(cfg.bed.relax_time / self.dt)))
         surface = free_surface_height(sim.state, cfg.container.width, cfg.bed.surface_column)
         return sim, bed, surface
+
+    def _body_kwargs(self, placed: list[Any]) -> dict[str, Any]:
+        """The Simulation's ``bodies`` argument: none for one body (today's call)."""
+        return {"bodies": placed} if placed else {}
+
+    def _restore(self, saved: dict[str, Any]) -> Simulation:
+        """:meth:`Experiment._restore`, with the further bodies (their arrays are saved)."""
+        if not self.bodies:
+            return super()._restore(saved)
+        from ..simulation import Body
+        from ..state import GrainState
+
+        state = GrainState(saved["dyn"], saved["prop"], saved["ids"])
+        bodies = [Body(b.outline, (0.0, 0.0), name=b.name) for b in self.bodies]
+        sim = self._simulation(state, (0.0, 0.0), bodies=bodies)
+        sim.motion = motion_from_config(self.cfg, self.outline)[0]
+        multi.restore_motions(sim, self.bodies)
+        sim.set_state(saved)
+        return sim
 
     def plan(self, sim: Simulation, bed: SettledBed, surface: float) -> dict[str, Any]:
         """Step counts and schedules of the drag phase, fixed when it starts."""
@@ -160,6 +190,9 @@ class DragExperiment(Experiment):
         sim.take_intruder_sums()  # discard what the relaxation accumulated
         motion, velocity = motion_from_config(cfg, self.outline)
         sim.set_motion(motion, velocity, cfg.drag.spin)
+        for k in range(1, sim.body_count):
+            sim.take_body_sums(k)
+        multi.start_bodies(sim, self.bodies)
         return sim, self.plan(sim, bed, surface)
 
     def builtin_recorders(self, plan: dict[str, Any]) -> dict[str, Recorder]:
@@ -182,7 +215,14 @@ class DragExperiment(Experiment):
                 t0,
             ),  # fmt: skip
             **self._cg_recorder(plan, t0 + transient_time),
+            **self._bodies_recorder(t0),
         }
+
+    def _bodies_recorder(self, t0: float) -> dict[str, Recorder]:
+        """The further bodies' forces and poses (``[[body]]``), or nothing for one body."""
+        if not self.bodies:
+            return {}
+        return {"bodies": BodiesRecorder(len(self.bodies), self.cfg.measure.profile_bins, t0)}
 
     def _cg_recorder(self, plan: dict[str, Any], start_time: float) -> dict[str, Recorder]:
         """The coarse-grained fields (``measure.cg``), or nothing when they are off."""
@@ -224,6 +264,8 @@ class DragExperiment(Experiment):
         ds = project_forces(ds, self.cfg)
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
+        if self.bodies:
+            ds = multi.body_variables(ds, self.cfg, self.bodies)
         return wall_averages(ds)
 
     # ------------------------------------------------------------------ reporting
@@ -238,6 +280,8 @@ class DragExperiment(Experiment):
             out[f"{name}_mean"] = float(mean)
             out[f"{name}_sem"] = float(sem)
         out.update(wall_summary(ds, mask, cfg.measure.block_count))
+        if self.bodies:
+            out.update(multi.body_summary(ds, mask, cfg.measure.block_count))
         m_small = cfg.grains.lightest_mass
         surface, iy = plan["surface"], plan["iy"]
         steps = sim.step - plan["start_step"]  # fewer than planned if the travel ran out

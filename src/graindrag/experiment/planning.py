@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from ..bed import BedError, depth_limits
-from ..config import RunConfig
+from ..config import RunConfig, dt_speed_of
 from ..intruder import Outline
 from ..motion import get_mode, run_steps
 from ..simulation import Simulation, auto_dt, check_dt
@@ -21,7 +21,7 @@ from ..simulation import Simulation, auto_dt, check_dt
 def dt_speed(cfg: RunConfig) -> float:
     """Relative speed at which the drag step's t_c is taken: ``numerics.dt_speed`` or
     max(2 V, 1 m/s). The step rule and the Simulation's step guard both use it."""
-    return cfg.numerics.dt_speed or max(2.0 * cfg.drag.speed, 1.0)
+    return dt_speed_of(cfg)
 
 
 def step_dt(cfg: RunConfig, speed: float) -> float:

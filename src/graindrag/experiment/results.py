@@ -5,6 +5,7 @@ measures derived from the time series (drag and lift along the motion, free-run 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -250,6 +251,8 @@ def summary_from_attrs(
     if keys is None:
         keys = [f"{n}_{k}" for n in SUMMARY_SERIES for k in ("mean", "sem")]
         keys += DRAG_SUMMARY_KEYS + WALL_SUMMARY_KEYS + WHEEL_SUMMARY_KEYS
+        # the further bodies' ([[body]]): bodies, body<k>_<series>_mean ...
+        keys += [k for k in ds.attrs if k == "bodies" or re.match(r"body\d+_", str(k))]
     defaults = defaults or {}
     out = {
         k: _plain(ds.attrs[k]) if k in ds.attrs else defaults[k]

@@ -169,7 +169,8 @@ def deposit_line(grid, fx, fy, ax, ay, bx, by, gx0, gy0, h, cut, kind, inv_w2, w
 
 @nb.njit(cache=True)
 def cg_sample(dyn, prop, frc, fz, cp, opt, par, prims, ist, ox, oy, gx0, gy0, h, cut, kind,
-              inv_w2, grid, ids, hkey, hval, hoff, bhist):  # fmt: skip
+              inv_w2, grid, ids, hkey, hval, hoff, bhist, bprims, boff, bist,
+              breach):  # fmt: skip
     """One CG snapshot of the state, added to ``grid`` (N_CG, ny, nx); returns grains seen.
 
     The grid's lower-left corner is ``(ox + gx0, oy + gy0)``. Contact forces are evaluated at
@@ -177,7 +178,9 @@ def cg_sample(dyn, prop, frc, fz, cp, opt, par, prims, ist, ox, oy, gx0, gy0, h,
     same for the spin), so they are the forces the engine applied in its last step; the
     kinetic sums use the synchronised velocities. Frozen grains (frozen far field) are at rest.
     With the spring law the tangential forces come from the springs the last step stored
-    (``ids``, ``hkey``, ``hval``, ``hoff``, ``bhist``: :class:`.system.SystemArrays`).
+    (``ids``, ``hkey``, ``hval``, ``hoff``, ``bhist``: :class:`.system.SystemArrays`). The
+    further bodies (``bprims``, ``boff``, ``bist``, ``breach``: :mod:`.bodies`) are bodies
+    like the first.
     """
     n = dyn.shape[1]
     ny, nx = grid.shape[1], grid.shape[2]
@@ -318,51 +321,65 @@ def cg_sample(dyn, prop, frc, fz, cp, opt, par, prims, ist, ox, oy, gx0, gy0, h,
                 )  # fmt: skip
                 deposit_line(grid, fx, fy, xi - x0, yi - y0, px - x0, py - y0, 0.0, 0.0, h,
                              cut, kind, inv_w2, wbuf, ibuf, vals)  # fmt: skip
-    # the intruder: contact stress along centre -> contact point, and the boundary force
+    # the bodies: contact stress along centre -> contact point, and the boundary force
     if opt[lay.OPT_INTRUDER] == 1:
-        ix = ist[lay.I_X]
-        iy = ist[lay.I_Y]
-        angle = ist[lay.I_ANGLE]
-        ca = math.cos(angle)
-        sa = math.sin(angle)
-        ireach = par[lay.PAR_IREACH]
-        for a in range(ns):
-            i = sel[a]
-            px = dyn[lay.X, i] - ix
-            py = dyn[lay.Y, i] - iy
-            ri = prop[lay.RAD, i]
-            if px * px + py * py > (ireach + ri) * (ireach + ri):
-                continue
-            delta, fx, fy, _, ccx, ccy, _, _ = outline_contact(
-                prims, px, py, ca, sa, angle != 0.0, ri, vh[0, a], vh[1, a], vh[2, a],
-                ist[lay.I_VX], ist[lay.I_VY], ist[lay.I_OMEGA], cp, clamp, model,
-            )  # fmt: skip
-            if delta <= 0.0:
-                continue
-            if model == SPRING:  # the tangential force of the stored spring, slot 3
-                sd = ri - delta
-                bx = px - ccx
-                by = py - ccy
-                norm = math.sqrt(bx * bx + by * by)
-                sgn = 1.0 if sd >= 0.0 else -1.0
-                inx = sgn * bx / max(norm, 1e-300)
-                iny = sgn * by / max(norm, 1e-300)
-                omega = ist[lay.I_OMEGA]
-                svx = ist[lay.I_VX] - omega * ccy
-                svy = ist[lay.I_VY] + omega * ccx
-                fx, fy, _ = body_force(
-                    delta, inx, iny, vh[0, a] - svx, vh[1, a] - svy, vh[2, a], max(sd, 0.0), cp,
-                    GRAIN_INTRUDER, clamp, model, bhist, ids[i], 3,
-                )  # fmt: skip
-            deposit_line(
-                grid, fx, fy, px + ix - x0, py + iy - y0, ccx + ix - x0, ccy + iy - y0, 0.0, 0.0,
-                h, cut, kind, inv_w2, wbuf, ibuf, vals,
-            )  # fmt: skip
-            vals[0] = fx
-            vals[1] = fy
-            deposit(grid, CG_BX, vals, 2, ccx + ix - x0, ccy + iy - y0, 0.0, 0.0, h, cut, kind,
-                    inv_w2, wbuf, ibuf)  # fmt: skip
+        reach = par[lay.PAR_IREACH]
+        _body_deposits(dyn, prop, vh, sel, ns, cp, clamp, model, prims, ist, reach, x0, y0, h,
+                       cut, kind, inv_w2, grid, wbuf, ibuf, vals, ids, bhist)  # fmt: skip
+        for b in range(bist.shape[0]):
+            _body_deposits(dyn, prop, vh, sel, ns, cp, clamp, model,
+                           bprims[boff[b] : boff[b + 1]], bist[b], breach[b], x0, y0, h, cut,
+                           kind, inv_w2, grid, wbuf, ibuf, vals, ids, bhist)  # fmt: skip
     return ns
+
+
+@nb.njit(cache=True)
+def _body_deposits(dyn, prop, vh, sel, ns, cp, clamp, model, prims, ist, ireach, x0, y0, h, cut,
+                   kind, inv_w2, grid, wbuf, ibuf, vals, ids, bhist):  # fmt: skip
+    """Deposit the contacts of the selected grains with one body (outline ``prims``, state
+    ``ist``, bounding radius ``ireach``): the contact stress along each grain's centre ->
+    contact point line and the boundary force at the contact point."""
+    ix = ist[lay.I_X]
+    iy = ist[lay.I_Y]
+    angle = ist[lay.I_ANGLE]
+    ca = math.cos(angle)
+    sa = math.sin(angle)
+    for a in range(ns):
+        i = sel[a]
+        px = dyn[lay.X, i] - ix
+        py = dyn[lay.Y, i] - iy
+        ri = prop[lay.RAD, i]
+        if px * px + py * py > (ireach + ri) * (ireach + ri):
+            continue
+        delta, fx, fy, _, ccx, ccy, _, _ = outline_contact(
+            prims, px, py, ca, sa, angle != 0.0, ri, vh[0, a], vh[1, a], vh[2, a],
+            ist[lay.I_VX], ist[lay.I_VY], ist[lay.I_OMEGA], cp, clamp, model,
+        )  # fmt: skip
+        if delta <= 0.0:
+            continue
+        if model == SPRING:  # the tangential force of the stored spring, slot 3
+            sd = ri - delta
+            bx = px - ccx
+            by = py - ccy
+            norm = math.sqrt(bx * bx + by * by)
+            sgn = 1.0 if sd >= 0.0 else -1.0
+            inx = sgn * bx / max(norm, 1e-300)
+            iny = sgn * by / max(norm, 1e-300)
+            omega = ist[lay.I_OMEGA]
+            svx = ist[lay.I_VX] - omega * ccy
+            svy = ist[lay.I_VY] + omega * ccx
+            fx, fy, _ = body_force(
+                delta, inx, iny, vh[0, a] - svx, vh[1, a] - svy, vh[2, a], max(sd, 0.0), cp,
+                GRAIN_INTRUDER, clamp, model, bhist, ids[i], 3,
+            )  # fmt: skip
+        deposit_line(
+            grid, fx, fy, px + ix - x0, py + iy - y0, ccx + ix - x0, ccy + iy - y0, 0.0, 0.0,
+            h, cut, kind, inv_w2, wbuf, ibuf, vals,
+        )  # fmt: skip
+        vals[0] = fx
+        vals[1] = fy
+        deposit(grid, CG_BX, vals, 2, ccx + ix - x0, ccy + iy - y0, 0.0, 0.0, h, cut, kind,
+                inv_w2, wbuf, ibuf)  # fmt: skip
 
 
 @nb.njit(cache=True)

@@ -37,12 +37,20 @@ import numba as nb
 import numpy as np
 
 from . import farfield
+from .bodies import (
+    bodies_apart,
+    bodies_candidates,
+    bodies_first_half,
+    bodies_forces,
+    bodies_second_half,
+)
 from .body import intruder_forces
 from .contact import N_HIST, SPRING
 from .contact import body_contact as _body_contact  # noqa: F401 (old name, kept for callers)
 from .diagnostics import worst_overlap
 from .layout import (  # noqa: F401 (PAR_*, OPT_*: re-exported, the engine's parameter names)
     A_STEPS,
+    BODY_CONTACT,
     D_I,
     D_J,
     D_STEP,
@@ -113,12 +121,13 @@ from .walls import wall_candidates, wall_forces
 @nb.njit(cache=True)
 def compute_forces(
     gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc, faces,
-    prof, excess, diag, hist, bhist, ids,
+    prof, excess, diag, hist, bhist, ids, blists, bprims, boff, bist, bacc, bfaces, bprof,
 ):  # fmt: skip
     """All contact forces at the current state; returns a status code (blow-up check).
 
     With the spring law the contacts update their history: ``hist`` per pair slot, ``bhist``
     per original grain number (``ids``) for the walls and the intruder (:mod:`.spring`).
+    The further bodies (:mod:`.bodies`, none for one body) come after the first.
     """
     spring = opt[OPT_FRICTION] == SPRING
     pair_forces(gr, frc, pairs, seg, buf, n, nm, bnd, cp, opt, par, excess, hist)
@@ -147,6 +156,13 @@ def compute_forces(
             wmax = iv
             wa = iwi
             wb = -2
+        if bist.shape[0] > 0:
+            bv, bwi, bb = bodies_forces(gr, frc, blists, bprims, boff, bist, cp, opt, bacc,
+                                        bfaces, bprof)  # fmt: skip
+            if bv > wmax:
+                wmax = bv
+                wa = bwi
+                wb = -3 - bb
     if wmax > par[PAR_MAX_OVERLAP]:
         diag[D_I] = wa
         diag[D_J] = wb
@@ -269,14 +285,16 @@ def advance(st, nsteps, init):
     return advance_arrays(
         st.dyn, st.prop, st.gr, st.fz, st.frc, st.ids, st.ref, st.pairs, st.seg, st.buf,
         st.prims, st.ist, st.cp, st.opt, st.par, st.acc, st.faces, st.prof, st.stats, st.diag,
-        nsteps, init, st.mpar, st.hkey, st.hval, st.hoff, st.bhist,
+        nsteps, init, st.mpar, st.hkey, st.hval, st.hoff, st.bhist, st.bprims, st.boff,
+        st.bist, st.bmpar, st.bacc, st.bfaces, st.bprof, st.breach,
     )  # fmt: skip
 
 
 @nb.njit(cache=True)
 def advance_arrays(
     dyn, prop, gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces,
-    prof, stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist,
+    prof, stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist, bprims, boff, bist, bmpar,
+    bacc, bfaces, bprof, breach,
 ):  # fmt: skip
     """:func:`advance` with the fields of :class:`.system.SystemArrays` as arguments."""
     n = gr.shape[0]
@@ -284,7 +302,8 @@ def advance_arrays(
     copy_rows(dyn, prop, gr, n, nchunk, True)
     status, done, pairs, hist = _steps(
         gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-        stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist,
+        stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist, bprims, boff, bist, bmpar,
+        bacc, bfaces, bprof, breach,
     )  # fmt: skip
     if opt[OPT_FRICTION] == SPRING:
         pack_pairs(pairs, seg, ids, hist, hkey, hval, hoff)
@@ -338,9 +357,10 @@ def _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze
 
 @nb.njit(cache=True)
 def _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze, work, iwork,
-            wl, ilist, hist, hkey, hval, hoff):  # fmt: skip
+            wl, ilist, hist, hkey, hval, hoff, bist, breach, blists):  # fmt: skip
     """A grain-list rebuild (:func:`_rebuild`) and the wall and intruder candidate lists that
-    depend on it. Returns ``(pairs, nm, bnd, wl, ilist, hist)``."""
+    depend on it (the further bodies' in ``blists``, in place). Returns ``(pairs, nm, bnd,
+    wl, ilist, hist)``."""
     pairs, nm, bnd, hist = _rebuild(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats,
                                     freeze, False, work, iwork, hist, hkey, hval, hoff,
                                     False)  # fmt: skip
@@ -348,13 +368,16 @@ def _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze,
         wl = wall_candidates(gr, nm, par[PAR_WIDTH], par[PAR_SKIN])
     if opt[OPT_INTRUDER] == 1:
         ilist = _intruder_candidates(gr, ist, stats, par[PAR_IREACH], par[PAR_ISKIN], 0.0)
+        if bist.shape[0] > 0:
+            bodies_candidates(gr, bist, breach, blists, stats, par[PAR_ISKIN], 0.0, True)
     return pairs, nm, bnd, wl, ilist, hist
 
 
 @nb.njit(cache=True)
 def _steps(
     gr, fz, frc, ids, ref, pairs, seg, buf, prims, ist, cp, opt, par, acc, faces, prof,
-    stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist,
+    stats, diag, nsteps, init, mpar, hkey, hval, hoff, bhist, bprims, boff, bist, bmpar, bacc,
+    bfaces, bprof, breach,
 ):  # fmt: skip
     """The step loop of :func:`advance`, on the working copy ``gr``; returns ``(status,
     steps_done, pairs, hist)`` with the slot history ``hist`` of the spring law (empty
@@ -377,6 +400,8 @@ def _steps(
     width = par[PAR_WIDTH]
     vmax2 = par[PAR_MAX_SPEED] ** 2
     has_intruder = opt[OPT_INTRUDER] == 1
+    nbody = bist.shape[0]  # further bodies (kernels/bodies.py)
+    blists = [np.empty(0, dtype=np.int64) for _ in range(nbody)]
     has_walls = opt[OPT_WALLS] == 1
     frozen = opt[OPT_FROZEN] == 1
     every = int(par[PAR_FZ_EVERY])
@@ -413,6 +438,8 @@ def _steps(
         wl = wall_candidates(gr, nm, width, skin)
     if has_intruder:
         ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
+        if nbody > 0:
+            bodies_candidates(gr, bist, breach, blists, stats, iskin, maxdisp, True)
     if init:
         # forces of the current state, nothing else: the contact history is not advanced
         # (as LAMMPS' setup), so a re-initialisation does not count a step's slip twice
@@ -420,7 +447,8 @@ def _steps(
         bkeep = bhist.copy()
         status = compute_forces(
             gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc,
-            faces, prof, excess, diag, hist, bhist, ids,
+            faces, prof, excess, diag, hist, bhist, ids, blists, bprims, boff, bist, bacc,
+            bfaces, bprof,
         )  # fmt: skip
         hist[:] = keep
         bhist[:] = bkeep
@@ -440,13 +468,18 @@ def _steps(
         else:
             _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, False, True)
         intruder_first_half(ist, mpar, dt, g)
+        if nbody > 0:
+            bodies_first_half(bist, bmpar, dt, g)
+            if bodies_apart(ist, reach, bist, breach, diag) != OK:
+                diag[D_STEP] = step
+                return BODY_CONTACT, step, pairs, hist
         maxdisp = math.sqrt(disp.max())
         freeze_due = frozen and stats[S_STEPS] - stats[S_LAST_FREEZE] >= every
         relisted = False
         if 2.0 * maxdisp > skin or freeze_due:
             pairs, nm, bnd, wl, ilist, hist = _relist(
                 gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze_due, work,
-                iwork, wl, ilist, hist, hkey, hval, hoff,
+                iwork, wl, ilist, hist, hkey, hval, hoff, bist, breach, blists,
             )  # fmt: skip
             # fmt: skip
             maxdisp = 0.0
@@ -456,6 +489,8 @@ def _steps(
             if moved + maxdisp + ist[I_DISP0] > iskin:
                 ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
                 relisted = True
+            if nbody > 0:
+                bodies_candidates(gr, bist, breach, blists, stats, iskin, maxdisp, False)
         if frozen and relisted:
             # the candidate list was just rebuilt: wake what the intruder approaches
             woke = farfield.wake_near(gr, fz, n, nm, ist[I_X], ist[I_Y], wake_radius)
@@ -464,14 +499,15 @@ def _steps(
                 stats[S_WAKE_REBUILDS] += 1
                 pairs, nm, bnd, wl, ilist, hist = _relist(
                     gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, False, work,
-                    iwork, wl, ilist, hist, hkey, hval, hoff,
+                    iwork, wl, ilist, hist, hkey, hval, hoff, bist, breach, blists,
                 )  # fmt: skip
                 maxdisp = 0.0
         if frozen:
             saved = np.concatenate((acc, faces.ravel(), prof.ravel()))
         status = compute_forces(
             gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc,
-            faces, prof, excess, diag, hist, bhist, ids,
+            faces, prof, excess, diag, hist, bhist, ids, blists, bprims, boff, bist, bacc,
+            bfaces, bprof,
         )  # fmt: skip
         if frozen and status == OK:
             woke = farfield.wake_check(frc, fz, bnd, wake_fraction)
@@ -481,12 +517,13 @@ def _steps(
                 _restore(saved, acc, faces, prof)
                 pairs, nm, bnd, wl, ilist, hist = _relist(
                     gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, False, work,
-                    iwork, wl, ilist, hist, hkey, hval, hoff,
+                    iwork, wl, ilist, hist, hkey, hval, hoff, bist, breach, blists,
                 )  # fmt: skip
                 maxdisp = 0.0
                 status = compute_forces(
                     gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par,
-                    acc, faces, prof, excess, diag, hist, bhist, ids,
+                    acc, faces, prof, excess, diag, hist, bhist, ids, blists, bprims, boff, bist,
+                    bacc, bfaces, bprof,
                 )  # fmt: skip
                 if status != OK:
                     break
@@ -494,6 +531,8 @@ def _steps(
         stats[S_STEPS] += 1
         stats[S_MOVING_SUM] += nm
         intruder_second_half(ist, mpar, dt, g)
+        if nbody > 0:
+            bodies_second_half(bist, bmpar, dt, g)
         if status != OK:
             _kicks_drift(gr, frc, ref, nm, dt, g, nchunk, disp, vmax2, bad, True, False)
             return _fail(status, step + 1, diag, ids), step + 1, pairs, hist

@@ -104,7 +104,7 @@ N_FZ = 8
 # diag: float64 diagnostics of a failure
 D_STEP = 0  # step index within the advance call
 D_I = 1  # grain id (original numbering)
-D_J = 2  # other grain id, or -1 wall, -2 intruder
+D_J = 2  # other grain id, or -1 wall, -2 intruder, -3 - b further body b
 D_VALUE = 3  # overlap / radius, or speed
 N_DIAG = 4
 
@@ -112,6 +112,7 @@ N_DIAG = 4
 OK = 0
 OVERLAP_BLOWUP = 1
 NONFINITE = 2
+BODY_CONTACT = 3  # two bodies' bounding circles met (kernels/bodies.py)
 
 # par: float64 run parameters of one system
 PAR_DT = 0

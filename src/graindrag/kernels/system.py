@@ -1,4 +1,4 @@
-"""The arrays of one system, as the engines take them: one named tuple instead of 21 arguments.
+"""The arrays of one system, as the engines take them: one named tuple instead of 33 arguments.
 
 :class:`SystemArrays` is a ``typing.NamedTuple``, so Numba passes it to ``njit`` functions as
 one argument and reads its fields at no cost (:func:`graindrag.kernels.engine.advance`); the
@@ -44,3 +44,12 @@ class SystemArrays(NamedTuple):
     hval: np.ndarray  # (capacity, N_HIST) their history
     hoff: np.ndarray  # (N + 1,) int64 contacts of lower grain number a: hoff[a]:hoff[a+1]
     bhist: np.ndarray  # (N, 4 N_HIST) wall and intruder history per original grain number
+    # the bodies after the first (kernels/bodies.py); zero rows for one body
+    bprims: np.ndarray  # (P, 8) their outlines end to end
+    boff: np.ndarray  # (B + 1,) int64 body b's primitives: bprims[boff[b]:boff[b + 1]]
+    bist: np.ndarray  # (B, N_IST) their states
+    bmpar: np.ndarray  # (B, L) their motion parameters (rows padded)
+    bacc: np.ndarray  # (B, N_ACC) their accumulators
+    bfaces: np.ndarray  # (B, faces, N_PROF) their per-face sums
+    bprof: np.ndarray  # (B, bins, N_PROF) their angular profile sums
+    breach: np.ndarray  # (B,) their bounding radii

@@ -110,7 +110,7 @@ class CoarseGrainedField:
         coarse.cg_sample(
             a.dyn, a.prop, a.frc, a.fz, a.cp, a.opt, a.par, a.prims, a.ist, ox, oy, self.gx0,
             self.gy0, self.cell, self.cut, kind, inv_w2, self.sums, a.ids, a.hkey, a.hval,
-            a.hoff, a.bhist,
+            a.hoff, a.bhist, a.bprims, a.boff, a.bist, a.breach,
         )  # fmt: skip
         if self.band:
             y_band = float(self.surface) - 0.5 * self.band * self.cell  # type: ignore[arg-type]
