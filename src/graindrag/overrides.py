@@ -86,12 +86,19 @@ def _section_fields(section: str) -> list[str]:
     return list(model.model_fields)  # type: ignore[union-attr]
 
 
-def nested_from_flat(flat: Mapping[str, Any], origin: str) -> dict[str, dict[str, Any]]:
+#: Sections that are lists of tables (``[[body]]``), not name = value tables.
+LIST_SECTIONS = ("body",)
+
+
+def nested_from_flat(flat: Mapping[str, Any], origin: str) -> dict[str, Any]:
     """Turn run-flag names and dotted keys into RunConfig sections, checking every name."""
     sections = list(RunConfig.model_fields)
     out: dict[str, dict[str, Any]] = {}
     for key, value in flat.items():
         dotted = ALIASES.get(key, key)
+        if dotted in LIST_SECTIONS:  # [[body]]: a list of tables, taken whole
+            out[dotted] = value
+            continue
         if "." not in dotted:
             raise InputError(
                 f"unknown key {key!r} in {origin}{_suggest(key, list(ALIASES) + sections)}"
@@ -176,7 +183,10 @@ def build_config(
         )
     data: dict[str, Any] = base.model_dump() if base is not None else {}
     for section, values in nested.items():
-        data.setdefault(section, {}).update(values)
+        if section in LIST_SECTIONS:
+            data[section] = values
+        else:
+            data.setdefault(section, {}).update(values)
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:

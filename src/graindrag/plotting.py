@@ -7,6 +7,7 @@ like the paper; forces in N; angles as phi/pi with 0 the leading point.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -116,6 +117,23 @@ def outline_patch(ds: xr.Dataset, x0: float, y0: float, **kwargs: object) -> Pol
     return Polygon(CM * xy, closed=True, **kwargs)
 
 
+def _further_bodies(ds: xr.Dataset, time: float) -> list[Polygon]:
+    """The outlines of bodies 1, 2 ... (``[[body]]``) where they were at the sample nearest
+    ``time``, turned by their angles; none for one body."""
+    if "body_outline_x" not in ds or ds.sizes.get("time", 0) == 0:
+        return []
+    k = int(np.argmin(np.abs(ds["time"].values - time)))
+    out = []
+    for b in range(1, ds.sizes["body"]):
+        a = float(ds["body_angle"].values[b, k])
+        ox, oy = ds["body_outline_x"].values[b], ds["body_outline_y"].values[b]
+        x = ds["body_x"].values[b, k] + math.cos(a) * ox - math.sin(a) * oy
+        y = ds["body_y"].values[b, k] + math.sin(a) * ox + math.cos(a) * oy
+        out.append(Polygon(CM * np.column_stack([x, y]), closed=True, facecolor=INTRUDER_COLOR,
+                           edgecolor="k", zorder=3))  # fmt: skip
+    return out
+
+
 def _window_mask(
     x: np.ndarray,
     y: np.ndarray,
@@ -192,6 +210,8 @@ def draw_snapshot(
     disks.set_array(shown)
     ax.add_collection(disks)
     ax.add_patch(outline_patch(ds, ix, iy, facecolor=INTRUDER_COLOR, edgecolor="k", zorder=3))
+    for patch in _further_bodies(ds, float(snap["snapshot_time"])):
+        ax.add_patch(patch)
     ax.set_xlim(CM * x0, CM * x1)
     ax.set_ylim(CM * y0, CM * y1)
     ax.set_aspect("equal")

@@ -110,9 +110,10 @@ def check_apart(
             span = t if a[5] and c[5] else t[:1]
             dx = (a[0] - c[0]) + (a[2] - c[2]) * span
             dy = (a[1] - c[1]) + (a[3] - c[3]) * span
-            k = int(np.argmin(np.hypot(dx, dy)))
-            d = float(math.hypot(dx[k], dy[k]))
-            if d < a[4] + c[4]:
+            inside = np.flatnonzero(np.hypot(dx, dy) < a[4] + c[4])
+            if inside.size:  # the first sampled moment they are within reach
+                k = int(inside[0])
+                d = float(math.hypot(dx[k], dy[k]))
                 raise ValueError(
                     f"{a[6]} and {c[6]} come within {d:.4g} m of each other at t = "
                     f"{span[k]:.4g} s, inside their bounding radii {a[4]:.4g} + {c[4]:.4g} m: "
@@ -137,10 +138,13 @@ def restore_motions(sim: Simulation, bodies: list[BodyPlan]) -> None:
     sim.body_motions = [motion_from_config(b.cfg, b.outline)[0] for b in bodies]
 
 
-def body_variables(ds: xr.Dataset, cfg: RunConfig, bodies: list[BodyPlan]) -> xr.Dataset:
-    """Put the intruder in front of the bodies' variables as body 0 and add each body's
-    drag and lift along its own motion (``body_drag``, ``body_lift``), with names
-    (``body_name``). Forces are those of the grains on the body."""
+def body_variables(
+    ds: xr.Dataset, cfg: RunConfig, outline: Outline, bodies: list[BodyPlan]
+) -> xr.Dataset:
+    """Put the intruder (``outline``) in front of the bodies' variables as body 0 and add
+    each body's drag and lift along its own motion (``body_drag``, ``body_lift``), names
+    (``body_name``) and outlines in its own frame (``body_outline_x``, ``_y``). Forces are
+    those of the grains on the body."""
     ex, ey, lx, ly = motion_axes(cfg)
     fx0 = -ds["drag"].values * ex + ds["lift"].values * lx
     fy0 = -ds["drag"].values * ey + ds["lift"].values * ly
@@ -173,6 +177,10 @@ def body_variables(ds: xr.Dataset, cfg: RunConfig, bodies: list[BodyPlan]) -> xr
     out["body_lift"] = (("body", "time"), lift, {"units": "N", "long_name": "lift, V + 90 deg"})
     names = [cfg.body_name(k) for k in range(len(bodies) + 1)]
     out["body_name"] = ("body", np.array(names, dtype=object))
+    pts = np.array([o.boundary_points(200) for o in [outline, *(b.outline for b in bodies)]])
+    for j, axis in enumerate("xy"):
+        attrs = {"units": "m", "long_name": "outline, body frame"}
+        out[f"body_outline_{axis}"] = (("body", "outline_point"), pts[:, :, j], attrs)
     return out
 
 

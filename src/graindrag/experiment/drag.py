@@ -265,7 +265,7 @@ class DragExperiment(Experiment):
         in_avg = (ds["displacement"].values >= self.cfg.resolved_transient()).astype(np.int8)
         ds["in_average"] = ("time", in_avg, {"units": "1", "long_name": "used in averages"})
         if self.bodies:
-            ds = multi.body_variables(ds, self.cfg, self.bodies)
+            ds = multi.body_variables(ds, self.cfg, self.outline, self.bodies)
         return wall_averages(ds)
 
     # ------------------------------------------------------------------ reporting
