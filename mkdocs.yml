@@ -90,6 +90,7 @@ nav:
       - RFT tables: rft/tables.md
   - Dynamics: dynamics.md
   - "Prescribed motion, wheels, wall forces": motion.md
+  - Several bodies: bodies.md
   - Reproduction record: reproduction.md
   - Performance:
       - Performance: performance.md

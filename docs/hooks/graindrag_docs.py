@@ -339,12 +339,17 @@ def config_tables() -> str:
     out = []
     for section, sfield in RunConfig.model_fields.items():
         model = sfield.annotation
+        title = section
+        if typing.get_origin(model) is list:  # [[body]]: a list of tables
+            model = typing.get_args(model)[0]
+            title = f"[[{section}]]"
         doc = ROLE.sub(r"`\1`", (model.__doc__ or "").strip().splitlines()[0])
-        out += [f"### `{section}`", "", doc, ""]
+        out += [f"### `{title}`", "", doc, ""]
         out += ["| option | default | unit | allowed | description |", "|---|---|---|---|---|"]
         for name, field in model.model_fields.items():
+            default = field.get_default(call_default_factory=True)  # [] for drag.path
             out.append(
-                f"| `{section}.{name}` | {_code(_default(field.default))} | "
+                f"| `{section}.{name}` | {_code(_default(default))} | "
                 f"{_cell(_unit_of(field))} | {_cell(_bounds(field))} | "
                 f"{_cell(field.description or '')} |"
             )
