@@ -127,6 +127,7 @@ def _further_bodies(ds: xr.Dataset, time: float) -> list[Polygon]:
     for b in range(1, ds.sizes["body"]):
         a = float(ds["body_angle"].values[b, k])
         ox, oy = ds["body_outline_x"].values[b], ds["body_outline_y"].values[b]
+        ox, oy = ox[np.isfinite(ox)], oy[np.isfinite(oy)]  # outlines are NaN-padded
         x = ds["body_x"].values[b, k] + math.cos(a) * ox - math.sin(a) * oy
         y = ds["body_y"].values[b, k] + math.sin(a) * ox + math.cos(a) * oy
         out.append(Polygon(CM * np.column_stack([x, y]), closed=True, facecolor=INTRUDER_COLOR,

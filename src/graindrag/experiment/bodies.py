@@ -143,8 +143,8 @@ def body_variables(
 ) -> xr.Dataset:
     """Put the intruder (``outline``) in front of the bodies' variables as body 0 and add
     each body's drag and lift along its own motion (``body_drag``, ``body_lift``), names
-    (``body_name``) and outlines in its own frame (``body_outline_x``, ``_y``). Forces are
-    those of the grains on the body."""
+    (``body_name``) and outlines in its own frame (``body_outline_x``, ``_y``, NaN after a
+    body's last point). Forces are those of the grains on the body."""
     ex, ey, lx, ly = motion_axes(cfg)
     fx0 = -ds["drag"].values * ex + ds["lift"].values * lx
     fy0 = -ds["drag"].values * ey + ds["lift"].values * ly
@@ -177,10 +177,13 @@ def body_variables(
     out["body_lift"] = (("body", "time"), lift, {"units": "N", "long_name": "lift, V + 90 deg"})
     names = [cfg.body_name(k) for k in range(len(bodies) + 1)]
     out["body_name"] = ("body", np.array(names, dtype=object))
-    pts = np.array([o.boundary_points(200) for o in [outline, *(b.outline for b in bodies)]])
+    rings = [o.boundary_points(200) for o in [outline, *(b.outline for b in bodies)]]
+    pts = np.full((len(rings), max(len(r) for r in rings), 2), np.nan)  # NaN-padded
+    for k, ring in enumerate(rings):
+        pts[k, : len(ring)] = ring
     for j, axis in enumerate("xy"):
         attrs = {"units": "m", "long_name": "outline, body frame"}
-        out[f"body_outline_{axis}"] = (("body", "outline_point"), pts[:, :, j], attrs)
+        out[f"body_outline_{axis}"] = (("body", "body_outline_point"), pts[:, :, j], attrs)
     return out
 
 
