@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import typing
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,11 @@ def hooks():
 def test_config_table_has_every_option(hooks) -> None:
     text = hooks.config_tables()
     for section, field in RunConfig.model_fields.items():
-        for name in field.annotation.model_fields:
+        model = field.annotation
+        if typing.get_origin(model) is list:  # [[body]]: a list of tables
+            model = typing.get_args(model)[0]
+            assert f"### `[[{section}]]`" in text
+        for name in model.model_fields:
             assert f"| `{section}.{name}` |" in text
     assert "| `contact.kappa` | `104000` | N/m^1.5 | &gt; 0 |" in text  # default, unit, range
 

@@ -26,8 +26,9 @@ HERE = Path(__file__).resolve().parent
 D = 0.0254  # the paper's intruder diameter
 DEPTH = 0.075
 SPACINGS = (1.5, 2.0, 3.0, 4.0, 6.0)  # centre-to-centre, in diameters
+SIDE_SPACINGS = (1.5, 2.0, 3.0, 4.0, 5.5)  # one above the other: 6 D would near the floor
 START = 1.5 * D
-# a 50 cm box with a bed ~26 cm deep: the lower body of the widest side-by-side pair (22.7
+# a 50 cm box with a bed 24.5 cm deep: the lower body of the widest side-by-side pair (21.5
 # cm) stays more than two grain diameters off the floor; 25 cm of travel, 10 cm transient
 BASE = {"grains": 13000, "width": 0.5, "travel": 0.25, "threads": 1, "speed": 1.03}
 
@@ -46,10 +47,10 @@ def config(seed: int, depth: float, body: dict | None = None, start: float = STA
 def cases(seed: int) -> dict[str, RunConfig]:
     """Every run of one seed, by name."""
     out = {"single": config(seed, DEPTH)}
-    for s in SPACINGS:
+    for s, side in zip(SPACINGS, SIDE_SPACINGS, strict=True):
         out[f"tandem-{s:g}"] = config(seed, DEPTH, {"start_x": START + s * D, "depth": DEPTH})
-        out[f"side-{s:g}"] = config(seed, DEPTH, {"start_x": START, "depth": DEPTH + s * D})
-        out[f"single-{s:g}"] = config(seed, DEPTH + s * D)
+        out[f"side-{side:g}"] = config(seed, DEPTH, {"start_x": START, "depth": DEPTH + side * D})
+        out[f"single-{side:g}"] = config(seed, DEPTH + side * D)
     return out
 
 
@@ -84,28 +85,31 @@ def pooled(rows: list[dict], case: str, key: str) -> tuple[float, float]:
 def summarise(rows: list[dict]) -> dict:
     single = pooled(rows, "single", "drag_mean")
     table = []
+    ref_up = pooled(rows, "single", "lift_mean")
     for s in SPACINGS:
         trail = pooled(rows, f"tandem-{s:g}", "drag_mean")
         lead = pooled(rows, f"tandem-{s:g}", "body1_drag_mean")
+        table.append({"spacing": s, "tandem_trailing_drag": trail, "tandem_leading_drag": lead,
+                      "shielding": 1.0 - trail[0] / single[0]})  # fmt: skip
+    side = []
+    for s in SIDE_SPACINGS:
         up_l = pooled(rows, f"side-{s:g}", "lift_mean")
         lo_l = pooled(rows, f"side-{s:g}", "body1_lift_mean")
-        up_d = pooled(rows, f"side-{s:g}", "drag_mean")
-        lo_d = pooled(rows, f"side-{s:g}", "body1_drag_mean")
         ref_lo = pooled(rows, f"single-{s:g}", "lift_mean")
-        ref_lo_d = pooled(rows, f"single-{s:g}", "drag_mean")
-        ref_up = pooled(rows, "single", "lift_mean")
-        table.append({
+        side.append({
             "spacing": s,
-            "tandem_trailing_drag": trail, "tandem_leading_drag": lead,
-            "shielding": 1.0 - trail[0] / single[0],
-            "side_upper_drag": up_d, "side_lower_drag": lo_d, "single_lower_drag": ref_lo_d,
-            "side_upper_lift": up_l, "side_lower_lift": lo_l,
+            "upper_drag": pooled(rows, f"side-{s:g}", "drag_mean"),
+            "lower_drag": pooled(rows, f"side-{s:g}", "body1_drag_mean"),
+            "single_lower_drag": pooled(rows, f"single-{s:g}", "drag_mean"),
+            "upper_lift": up_l, "lower_lift": lo_l,
             "single_upper_lift": ref_up, "single_lower_lift": ref_lo,
-            "side_upper_lift_change": up_l[0] - ref_up[0],
-            "side_lower_lift_change": lo_l[0] - ref_lo[0],
+            "upper_lift_change": up_l[0] - ref_up[0],
+            "upper_lift_change_err": math.hypot(up_l[1], ref_up[1]),
+            "lower_lift_change": lo_l[0] - ref_lo[0],
+            "lower_lift_change_err": math.hypot(lo_l[1], ref_lo[1]),
         })  # fmt: skip
     return {"single_drag": single, "single_lift": pooled(rows, "single", "lift_mean"),
-            "spacings": table, "runs": rows,
+            "tandem": table, "side": side, "runs": rows,
             "cpu_s_total": float(sum(r.get("cpu_s", 0.0) for r in rows))}  # fmt: skip
 
 
@@ -115,7 +119,7 @@ def figure(summary: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = summary["spacings"]
+    t, sd = summary["tandem"], summary["side"]
     s = [r["spacing"] for r in t]
     f0 = summary["single_drag"][0]
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
@@ -126,9 +130,11 @@ def figure(summary: dict, path: Path) -> None:
     a.axhline(1.0, color="0.5", lw=0.8)
     a.set(xlabel="centre spacing / D", ylabel="drag / single-body drag", title="tandem")
     a.legend()
-    for key, label, mark in (("side_upper_lift_change", "upper", "o"),
-                             ("side_lower_lift_change", "lower", "s")):  # fmt: skip
-        b.plot(s, [r[key] for r in t], marker=mark, label=label)
+    ss = [r["spacing"] for r in sd]
+    for key, label, mark in (("upper_lift_change", "upper", "o"),
+                             ("lower_lift_change", "lower", "s")):  # fmt: skip
+        b.errorbar(ss, [r[key] for r in sd], [r[key + "_err"] for r in sd], marker=mark,
+                   label=label, capsize=3)  # fmt: skip
     b.axhline(0.0, color="0.5", lw=0.8)
     b.set(xlabel="vertical centre spacing / D", ylabel="lift - single-body lift (N)",
           title="side by side (one above the other)")  # fmt: skip

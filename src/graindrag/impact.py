@@ -123,6 +123,10 @@ class ImpactExperiment(Experiment):
             raise ValueError(f"impact height must be >= 0 m, got {height}")
         if not (math.isfinite(speed) and 0.0 <= speed <= 100.0):
             raise ValueError(f"impact speed must be in [0, 100] m/s, got {speed}")
+        if cfg.body:
+            raise ValueError(
+                "[[body]]: an impact drops one body; further bodies run in drag runs only"
+            )
         if cfg.drag.motion != "free":
             cfg = cfg.model_copy(update={"drag": cfg.drag.model_copy(update={"motion": "free"})})
         self.height = float(height)

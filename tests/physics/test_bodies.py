@@ -262,3 +262,30 @@ def test_a_run_with_a_table_driven_body_resumes_bitwise(tmp_path, stop_and_resum
     for name in [*names, "drag", "lift"]:
         assert np.array_equal(resumed[name].values, whole[name].values, equal_nan=True), name
     assert list(resumed["body_name"].values) == ["intruder", "body1"]
+
+
+def test_a_pushed_body_that_reaches_a_wall_ends_the_run(tmp_path) -> None:
+    """Bodies do not touch the walls: a pushed body ends the run when its bounding circle
+    reaches one (as the intruder's travel window does), before it could pass through."""
+    import graindrag
+    from graindrag.experiment import config_from_overrides
+
+    base = config_from_overrides(grains=900, width=0.15, seed=3, threads=1, depth=0.012,
+                                 speed=0.3, diameter=0.012, travel=0.05,
+                                 **{"drag.start_x": 0.02})  # fmt: skip
+    pushed = {"start_x": 0.11, "motion": "force", "force": [0.1, 0.0], "speed": 0.1}
+    cfg = RunConfig.model_validate({**base.model_dump(exclude_unset=True),
+                                    "body": [{"drag": pushed}]})  # fmt: skip
+    s = graindrag.run(cfg, cache=tmp_path).summary
+    planned = math.ceil(0.05 / 0.3 / s["dt"])
+    assert s["steps"] < 0.9 * planned  # stopped early
+    assert 0.15 - 0.006 - 0.002 < s["body1_x"] < 0.15 - 0.006 + 0.002  # at the wall, within
+    # a sample's travel (the body moves < 2 mm between samples at these speeds)
+
+
+def test_an_impact_refuses_further_bodies() -> None:
+    from graindrag.impact import ImpactExperiment
+
+    cfg = RunConfig.model_validate({"body": [{"drag": {"start_x": 0.5}}]})
+    with pytest.raises(ValueError, match=r"\[\[body\]\]: an impact drops one body"):
+        ImpactExperiment(cfg, speed=1.0)

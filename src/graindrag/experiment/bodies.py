@@ -21,6 +21,7 @@ from ..intruder import Outline
 from ..motion import get_mode, lowest_point, motion_axes, motion_from_config, run_steps
 from ..shapes import outline_from_config
 from ..simulation import Body, Simulation
+from .loop import StopRun
 from .planning import check_path_depth
 from .results import mean_sem
 
@@ -120,6 +121,26 @@ def check_apart(
                     "contacts between bodies are not modelled; place them further apart "
                     "(drag.start_x, drag.depth) or change their motions"
                 )
+
+
+class BodyLeftTheBox(StopRun):
+    """A further body that responds to forces reached a wall or the floor."""
+
+
+class InsideBox:
+    """Watcher ending the run when a further body that is not carried (pushed, free, a
+    wheel) reaches the side walls or the floor, as the intruder's travel window does: bodies
+    do not touch the walls, so it would pass through them."""
+
+    def __init__(self, cfg: RunConfig, bodies: list[BodyPlan]) -> None:
+        self.width = cfg.container.width
+        self.reach = [b.outline.bounding_radius for b in bodies]
+
+    def __call__(self, sim: Simulation) -> None:
+        for k, reach in enumerate(self.reach):
+            x, y = sim.body_pose(k + 1)[:2]
+            if not (reach < x < self.width - reach and y > reach):
+                raise BodyLeftTheBox
 
 
 def start_bodies(sim: Simulation, bodies: list[BodyPlan]) -> None:

@@ -68,6 +68,13 @@ class _TravelLimit:
             raise _TravelDone
 
 
+def _responds(cfg: RunConfig) -> bool:
+    """Whether the body of ``cfg`` moves under forces along an open path (force, spring,
+    free): not carried at a velocity, not on a path or a wheel's run of known duration."""
+    spec = get_mode(cfg.drag.motion)
+    return not (spec.prescribed or spec.duration is not None)
+
+
 class DragExperiment(Experiment):
     """A drag run described by a :class:`RunConfig`; ``run()`` executes it.
 
@@ -246,10 +253,12 @@ class DragExperiment(Experiment):
         }
 
     def watchers(self, plan: dict[str, Any], recorders: dict[str, Recorder]) -> dict[str, Any]:
-        spec = get_mode(self.cfg.drag.motion)
-        if spec.prescribed or spec.duration is not None:  # a path is checked up front
-            return {}
-        return {"travel": _TravelLimit(self.cfg)}
+        out: dict[str, Any] = {}
+        if _responds(self.cfg):  # a path is checked up front
+            out["travel"] = _TravelLimit(self.cfg)
+        if any(not b.fixed and _responds(b.cfg) for b in self.bodies):
+            out["bodies_inside"] = multi.InsideBox(self.cfg, self.bodies)
+        return out
 
     def report(self, plan: dict[str, Any]) -> tuple[Observer, int] | None:
         if self.progress is None:
