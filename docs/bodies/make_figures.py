@@ -27,6 +27,7 @@ D = 0.0254  # the paper's intruder diameter
 DEPTH = 0.075
 SPACINGS = (1.5, 2.0, 3.0, 4.0, 6.0)  # centre-to-centre, in diameters
 SIDE_SPACINGS = (1.5, 2.0, 3.0, 4.0, 5.5)  # one above the other: 6 D would near the floor
+LONE_AT_LEADER = (3.0, 6.0)  # the leader's reference: a lone circle on the leader's track
 START = 1.5 * D
 # a 50 cm box with a bed 24.5 cm deep: the lower body of the widest side-by-side pair (21.5
 # cm) stays more than two grain diameters off the floor; 25 cm of travel, 10 cm transient
@@ -51,6 +52,8 @@ def cases(seed: int) -> dict[str, RunConfig]:
         out[f"tandem-{s:g}"] = config(seed, DEPTH, {"start_x": START + s * D, "depth": DEPTH})
         out[f"side-{side:g}"] = config(seed, DEPTH, {"start_x": START, "depth": DEPTH + side * D})
         out[f"single-{side:g}"] = config(seed, DEPTH + side * D)
+    for s in LONE_AT_LEADER:  # a lone circle started where the leader starts
+        out[f"lone-{s:g}"] = config(seed, DEPTH, start=START + s * D)
     return out
 
 
@@ -89,8 +92,11 @@ def summarise(rows: list[dict]) -> dict:
     for s in SPACINGS:
         trail = pooled(rows, f"tandem-{s:g}", "drag_mean")
         lead = pooled(rows, f"tandem-{s:g}", "body1_drag_mean")
-        table.append({"spacing": s, "tandem_trailing_drag": trail, "tandem_leading_drag": lead,
-                      "shielding": 1.0 - trail[0] / single[0]})  # fmt: skip
+        row = {"spacing": s, "tandem_trailing_drag": trail, "tandem_leading_drag": lead,
+               "shielding": 1.0 - trail[0] / single[0]}  # fmt: skip
+        if s in LONE_AT_LEADER:
+            row["lone_on_leader_track_drag"] = pooled(rows, f"lone-{s:g}", "drag_mean")
+        table.append(row)
     side = []
     for s in SIDE_SPACINGS:
         up_l = pooled(rows, f"side-{s:g}", "lift_mean")
@@ -127,6 +133,11 @@ def figure(summary: dict, path: Path) -> None:
                              ("tandem_leading_drag", "leading", "s")):  # fmt: skip
         a.errorbar(s, [r[key][0] / f0 for r in t], [r[key][1] / f0 for r in t], marker=mark,
                    label=label, capsize=3)  # fmt: skip
+    lone = [r for r in t if "lone_on_leader_track_drag" in r]
+    a.errorbar([r["spacing"] for r in lone],
+               [r["lone_on_leader_track_drag"][0] / f0 for r in lone],
+               [r["lone_on_leader_track_drag"][1] / f0 for r in lone], marker="x", ls="none",
+               color="k", capsize=3, label="alone, on the leader's track")  # fmt: skip
     a.axhline(1.0, color="0.5", lw=0.8)
     a.set(xlabel="centre spacing / D", ylabel="drag / single-body drag", title="tandem")
     a.legend()
