@@ -433,6 +433,38 @@ def test_resume_from_a_checkpoint_is_bitwise(
     assert first.hoff[-1] > 200
 
 
+def test_the_force_that_starts_a_run_is_that_of_the_stored_spring() -> None:
+    """The evaluation that starts a run gives -k_t xi - gamma_t v_t of the stored spring xi
+    (LAMMPS' setup), without the step's increment v_t dt, and leaves xi as it was.
+
+    A grain pressed into the floor (overlap 2e-5 m, no gravity) slides at 1 cm/s with a
+    stored spring of 1e-6 m; mu = 10 keeps the contact below its Coulomb limit. The increment
+    it must not take, k_t v_t dt = 3.5e-5 N, is 4.6 times the expected force, so 1e-12 of
+    it (round-off of a few products) separates the two readings.
+    """
+    from graindrag.kernels.contact import GRAIN_WALL, K_T0, SIGMA, XGAMMA_T
+    from graindrag.kernels.layout import FX, FY
+    from graindrag.kernels.spring import B_FLOOR
+
+    delta, vx, s0 = 2e-5, 0.01, 1e-6
+    st = GrainState.from_arrays(np.array([0.05]), np.array([R - delta]), np.array([R]),
+                                np.array([M]))  # fmt: skip
+    st.dyn[VX] = vx
+    sim = Simulation(st, dt=DT, contact=Contact(tangential="spring", mu_wall=10.0), gravity=0.0,
+                     width=0.1, numerics=Numerics(threads=1))  # fmt: skip
+    # floor: n = (0, 1), t = z x n = (-1, 0); a spring of +s0 along t is the vector (-s0, 0)
+    base = B_FLOOR * N_HIST
+    sim.bhist[0, base + H_SX] = -s0
+    saved = sim.bhist.copy()
+    sim.contact_numbers()  # builds the lists and evaluates the forces of the state
+    cp = sim.cp[GRAIN_WALL]
+    vt = -vx  # v . t
+    ft = -cp[K_T0] * s0 - cp[XGAMMA_T] * cp[SIGMA] * math.sqrt(delta) * vt
+    assert sim.frc[FX, 0] == pytest.approx(-ft, rel=1e-12)
+    assert sim.frc[FY, 0] == pytest.approx(KAPPA * delta**1.5, rel=1e-12)  # v_n = 0
+    assert np.array_equal(sim.bhist, saved)
+
+
 # ------------------------------------------------------------------ options and refusals
 def test_friction_stays_the_former_name_of_tangential() -> None:
     assert Contact().law == "coulomb"

@@ -414,12 +414,17 @@ def _steps(
     if has_intruder:
         ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
     if init:
-        # forces of the current state, nothing else: the contact history is not advanced
-        # (as LAMMPS' setup), so a re-initialisation does not count a step's slip twice
+        # forces of the current state, nothing else: the contact history is neither advanced
+        # nor extrapolated (the springs' increment taken with dt = 0: the force of the stored
+        # springs, as LAMMPS' setup), so a re-initialisation does not count a step's slip twice
         keep = hist.copy()  # empty unless spring
         bkeep = bhist.copy()
+        par0 = par
+        if spring:
+            par0 = par.copy()
+            par0[PAR_DT] = 0.0
         status = compute_forces(
-            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par, acc,
+            gr, frc, pairs, seg, buf, wl, ilist, prims, ist, n, nm, bnd, cp, opt, par0, acc,
             faces, prof, excess, diag, hist, bhist, ids,
         )  # fmt: skip
         hist[:] = keep
