@@ -96,4 +96,5 @@ nav:
       - The frozen far field: performance/far-field.md
       - GPU backend (experimental): performance/gpu.md
       - Comparison with LAMMPS: vs_lammps.md
+      - "LAMMPS: every mismatch": vs_lammps_mismatches.md
   - API reference: reference/index.md
