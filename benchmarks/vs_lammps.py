@@ -2,33 +2,38 @@
 
 Builds the paper's speed-study system once in graindrag (settled bidisperse bed, cached;
 circle intruder 3.75 cm deep, about to move at 1.03 m/s), writes the same state as a LAMMPS
-data file and input (``pair_style granular`` hertz + viscoelastic damping + no-history
-Coulomb friction, ``fix wall/gran`` walls, the intruder as one atom of infinite mass moved by
-``fix move``, or with ``--lammps-intruder region`` a moving ``fix wall/gran/region``
-cylinder; the mapping and every mismatch are in ``docs/vs_lammps.md``), checks that both
-codes give the same contact forces on that state, then runs the same warm-up and the same
-number of timed drag steps with the same dt in both codes:
+data file and input (``pair_style granular`` hertz + viscoelastic damping + the tangential
+model matching ``--tangential``: ``linear_nohistory`` for the paper's pure Coulomb friction,
+``linear_history`` or ``mindlin_rescale`` for the Cundall-Strack spring; ``fix wall/gran``
+walls with the same law, the intruder as one atom of infinite mass moved by ``fix move``, or
+with ``--lammps-intruder region`` a moving ``fix wall/gran/region`` cylinder; the mapping is
+in ``docs/vs_lammps.md``, every mismatch in ``docs/vs_lammps_mismatches.md``), checks that
+both codes give the same contact forces on that state and 20 steps after it, then runs the
+same warm-up and the same number of timed drag steps with the same dt in both codes:
 
-* graindrag at 1 and 2 Numba threads (``time_drag`` of ``benchmarks/step_throughput.py``);
-* LAMMPS at 1 MPI rank and 2 MPI ranks (``processors 2 1 1``), and with OpenMP threads
-  (``-sf omp -pk omp 2``) where the binary has the OPENMP package; the faster 2-core figure
-  is reported. LAMMPS is timed by its own "Loop time" of the timed ``run``.
+* graindrag at 1 and 2 Numba threads;
+* LAMMPS at 1 MPI rank and, where ``mpirun`` exists, 2 MPI ranks (``processors 2 1 1``), and
+  with OpenMP threads (``-sf omp -pk omp 2``) where the binary has the OPENMP package (the
+  PyPI wheel's ``lmp`` has OpenMP and no MPI); the faster 2-core figure is reported. LAMMPS
+  is timed by its own "Loop time" of the timed ``run``.
 
 Each measurement is repeated ``--repeat`` times (default 3), the codes taking turns round
 by round so that a slow spell of a shared machine hits both; the figures are the medians
-(every repeat is in the ``*_all`` lists of the JSON).
+(every repeat is in the ``*_all`` lists of the JSON). The same timed runs record the
+intruder's force and contact count every 100 steps; ``--replicas`` adds independent 1-core
+drags (the bed's velocities perturbed) for the statistics of the comparison.
 
 It prints particle-steps per second and the ratios; ``--json`` prints one line with
 ``graindrag_1thread``, ``graindrag_2threads``, ``lammps_1core``, ``lammps_2cores``
 (particle-steps/s), ``ratio_1core``, ``ratio_2cores`` (graindrag / LAMMPS),
-``lammps_version``, ``steps``, ``dt``, ``grains``, ``lammps_2cores_mode``, ``load_average``
-(1-minute load at the start; other work on the machine skews 2-core figures most) and the
-checks: contact-force mismatch of the two codes on the stirred initial state
-(``force_check_*``) and the mean force on the intruder over the timed steps in each code
-(``intruder_force_*``, N).
+``tangential``, ``lammps_tangential``, ``lammps_version``, ``steps``, ``dt``, ``grains``,
+``lammps_2cores_mode``, ``load_average`` (1-minute load at the start; other work on the
+machine skews 2-core figures most), the intruder's ``drag_*``, ``lift_*`` and
+``contacts_*`` in each code with their errors and relative differences, and the force
+checks (``force_check_*`` on the stirred state, ``force_check_run_*`` after the steps).
 
     python benchmarks/vs_lammps.py [--grains 31276] [--width 1.0] [--steps 2000] [--repeat 3]
-                                   [--json]
+                                   [--tangential coulomb|spring] [--replicas 1] [--json]
 """
 
 from __future__ import annotations
