@@ -687,7 +687,10 @@ def main(argv: list[str] | None = None) -> int:
         help="intruder as a moving atom (default, faster) or a wall/gran/region cylinder",
     )
     ap.add_argument(
-        "--repeat", type=int, default=3, help="rounds of measurements; medians are reported"
+        "--repeat",
+        type=int,
+        default=3,
+        help="rounds with the 1- and 2-core runs; medians are reported (0: 1-core replicas only)",
     )
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--keep", action="store_true", help="keep the LAMMPS work directory")
@@ -704,6 +707,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--k-t-model belongs to --tangential spring")
     if args.replicas < 1:
         ap.error("--replicas must be >= 1")
+    if args.repeat < 0:
+        ap.error("--repeat must be >= 0 (0: the 1-core replicas only)")
     if args.check_steps < 1:
         ap.error("--check-steps must be >= 1")
     load = os.getloadavg()
@@ -733,7 +738,7 @@ def main(argv: list[str] | None = None) -> int:
 
         has_omp = lammps_has_package(args.lmp, "OPENMP")
         runs: dict[str, list] = {"mpi1": [], "mpi2": [], "omp2": [], "gd1": [], "gd2": []}
-        repeat = max(1, args.repeat)
+        repeat = max(0, args.repeat)
         for rnd in range(max(repeat, args.replicas)):
             # round r < replicas: replica r (r = 0 the bed as placed); later rounds repeat it
             rep = rnd if rnd < args.replicas else 0
@@ -765,7 +770,8 @@ def main(argv: list[str] | None = None) -> int:
     # the 2-core LAMMPS figure: the faster of MPI and OpenMP where both ran
     modes2 = [m for m in ("mpi", "omp") if runs[m + "2"]]
     mode2 = max(modes2, key=lambda m: np.median(rates(m + "2"))) if modes2 else "none"
-    gd = {t: float(np.median(rates(f"gd{t}"))) for t in (1, 2)}
+    gd = {t: float(np.median(rates(f"gd{t}"))) if runs[f"gd{t}"] else math.nan for t in (1, 2)}
+    two = bool(runs["gd2"])
     rate1 = float(np.median(rates("mpi1")))
     rate2 = float(np.median(rates(mode2 + "2"))) if modes2 else math.nan
     lmp1 = runs["mpi1"][0]
@@ -781,11 +787,11 @@ def main(argv: list[str] | None = None) -> int:
         "k_t_model": sim0.contact.k_t_model if sim0.contact.law == "spring" else None,
         "lammps_tangential": tangential_coeffs(sim0, GRAIN_GRAIN, 1.0).split()[1],
         "graindrag_1thread": gd[1],
-        "graindrag_2threads": gd[2],
+        "graindrag_2threads": gd[2] if two else None,
         "lammps_1core": rate1,
         "lammps_2cores": rate2 if modes2 else None,
         "ratio_1core": gd[1] / rate1,
-        "ratio_2cores": gd[2] / rate2 if modes2 else None,
+        "ratio_2cores": gd[2] / rate2 if modes2 and two else None,
         "lammps_version": version,
         "lammps_2cores_mode": mode2,
         "lammps_intruder": mode,
@@ -797,7 +803,7 @@ def main(argv: list[str] | None = None) -> int:
         # each replica's means over its timed run: F_x, F_y (N), contacts
         "replica_means_graindrag": [r.series.mean(axis=0).tolist() for r in runs["gd1"][:nrep]],
         "replica_means_lammps": [r.series.mean(axis=0).tolist() for r in runs["mpi1"][:nrep]],
-        "repeat": max(1, args.repeat),
+        "repeat": max(0, args.repeat),
         "graindrag_1thread_all": rates("gd1"),
         "graindrag_2threads_all": rates("gd2"),
         "lammps_1core_all": rates("mpi1"),
@@ -814,7 +820,9 @@ def main(argv: list[str] | None = None) -> int:
         "lammps_neighbor_builds": lmp1.neighbor_builds,
         "intruder_force_graindrag": gd1.series[:, :2].mean(axis=0).tolist(),
         "intruder_force_lammps": lmp1.series[:, :2].mean(axis=0).tolist(),
-        "intruder_force_graindrag_2threads": runs["gd2"][0].series[:, :2].mean(axis=0).tolist(),
+        "intruder_force_graindrag_2threads": (
+            runs["gd2"][0].series[:, :2].mean(axis=0).tolist() if two else []
+        ),
         "intruder_force_lammps_2cores": (
             runs[mode2 + "2"][0].series[:, :2].mean(axis=0).tolist() if modes2 else []
         ),
