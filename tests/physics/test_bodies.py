@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from test_motion import _cluster_and_body  # the same cluster (tests/physics on the path)
 
 from graindrag.config import BodySpec, Contact, Numerics, RunConfig, flatten_for_attrs
 from graindrag.intruder import make_outline
@@ -22,15 +23,9 @@ DT = auto_dt(34.9e-6, Contact().kappa, 2.0, 50.0)
 
 
 def _cluster(rng: np.random.Generator) -> GrainState:
-    """A loose triangular cluster of 48 spinning grains, x in [0, 26] mm, centred on y = 0."""
-    nx, ny = 8, 6
-    a = 3.3e-3
-    i, j = np.meshgrid(np.arange(nx), np.arange(ny))
-    x = (i + 0.5 * (j % 2)).ravel() * a + rng.uniform(-1e-4, 1e-4, nx * ny)
-    y = (j.ravel() - 0.5 * (ny - 1)) * a * math.sqrt(3.0) / 2.0 + rng.uniform(-1e-4, 1e-4, nx * ny)
-    r = np.where(rng.random(nx * ny) < 0.5, 1.5e-3, 1.6e-3)
-    m = 34.9e-6 * (r / 1.5e-3) ** 2
-    return GrainState.from_arrays(x, y, r, m, spin=rng.uniform(-20.0, 20.0, nx * ny))
+    """The loose cluster of 48 spinning grains of the one-body impact tests, x in [0, 26] mm,
+    centred on y = 0."""
+    return _cluster_and_body(rng)[0]
 
 
 def _free(inertia: float) -> Motion:
