@@ -134,6 +134,14 @@ def predict_cmd(
     omega: Annotated[
         str, Opt(help='turning at OMEGA about the reference point (CCW), e.g. "-20 rad/s"')
     ] = "0",
+    sinkage: Annotated[
+        str | None,
+        Opt(
+            help="wheel, circle: depth of the rim's lowest point, e.g. \"1 cm\" (the DEM's "
+            "sinkage): the centre at SINKAGE - diameter/2, above the surface when negative; "
+            "instead of --depth"
+        ),
+    ] = None,
     json_: opts.JsonFlag = False,
 ) -> None:
     """RFT drag and lift (N, SI) of any shape, with the profile against phi; with --omega a
@@ -167,11 +175,15 @@ def predict_cmd(
         from ..units import to_si
         from .integrate import offset_scale
 
+        centre_depth = cfg.drag.depth
+        if sinkage is not None:
+            centre_depth = sinkage_depth(cfg, float(to_si(sinkage, "m")), depth_given=depth)
+
         h = float(to_si(heave, "m"))
         z0 = _offset(depth_offset, table)
         zc = table.attrs.get("calibration_depth") if z0 > 0.0 else None
         res = predict(
-            outline, cfg.drag.depth, (v * ex, v * ey), table, bins=bins, depth_offset=z0,
+            outline, centre_depth, (v * ex, v * ey), table, bins=bins, depth_offset=z0,
             heave=(np.array([0.0]), np.array([h])) if h else None,
             alpha_scale=offset_scale(z0, float(zc)) if zc is not None else 1.0,
             omega=float(to_si(omega, "rad/s")),
@@ -184,7 +196,7 @@ def predict_cmd(
     summary.update(
         omega=res.attrs["omega"],
         shape=cfg.intruder.shape,
-        depth=cfg.drag.depth,
+        depth=centre_depth,
         speed=v,
         direction=cfg.drag.direction,
         heave=res.attrs["heave_max"],
@@ -203,6 +215,27 @@ def predict_cmd(
     for k in (*keys, "elements_active"):
         val = summary[k]
         print(f"{k}: {val:.6g}" if isinstance(val, float) else f"{k}: {val}", file=sys.stdout)
+
+
+def sinkage_depth(cfg: Any, sinkage: float, depth_given: str | None = None) -> float:
+    """Depth (m) of a wheel's or circle's centre whose rim's lowest point is ``sinkage`` below
+    the surface, ``sinkage - diameter / 2``: the DEM's ``sinkage_mean`` (grousers, beyond the
+    rim, do not enter it), so RFT can be run where the DEM wheel rode, centre above the
+    surface included. InputError for another shape, a non-finite sinkage or both depths."""
+    from ..overrides import InputError
+
+    if depth_given is not None:
+        raise InputError("give --depth or --sinkage, not both")
+    if cfg.intruder.shape not in ("wheel", "circle"):
+        raise InputError(
+            f"--sinkage applies to intruder.shape 'wheel' or 'circle', got "
+            f"{cfg.intruder.shape!r}: give --depth (of the reference point) instead"
+        )
+    radius = 0.5 * cfg.intruder.diameter
+    if not (math.isfinite(sinkage) and sinkage > 0.0):
+        raise InputError(f"--sinkage must be a depth > 0 m (the rim below the surface), got "
+                         f"{sinkage!r}")  # fmt: skip
+    return sinkage - radius
 
 
 @rft_app.command("validate")
