@@ -90,6 +90,7 @@ nav:
       - RFT tables: rft/tables.md
   - Dynamics: dynamics.md
   - "Prescribed motion, wheels, wall forces": motion.md
+  - "Wheels: drawbar, torque and sinkage against slip": wheels.md
   - Reproduction record: reproduction.md
   - Performance:
       - Performance: performance.md
