@@ -10,7 +10,7 @@ each, for three circumferences (47.9 cm) in a bed of 3200 of the paper's grains,
 
 Each run is one ``graindrag run --json`` (``--threads 1 --resume``): its summary goes to
 ``RUNS_DIR/<name>.json`` only when the run has finished, so a killed sweep started again skips
-the finished runs and continues the one in flight from its checkpoint. Outputs (here):
+the finished runs and redoes the one in flight (from its checkpoint, if it wrote one). Outputs:
 ``wheels-runs.csv`` (one row per run), ``wheels-means.csv`` (per wheel and slip: seed means,
 standard errors of the seed means, RFT beside) and ``wheels-*.png``.
 """
