@@ -150,14 +150,15 @@ def collect(runs: Path) -> list[dict[str, object]]:
         if path.exists():
             summary = json.loads(path.read_text())
             row = {"wheel": wheel, "seed": seed, **{k: summary[k] for k in KEYS}}
-            rows.append({**row, **track(path.with_suffix(".nc"), summary)})
+            rows.append({**row, **track(path.with_suffix(".nc"), summary, wheel)})
     return rows
 
 
-def track(result: Path, summary: dict[str, float]) -> dict[str, float]:
+def track(result: Path, summary: dict[str, float], wheel: str) -> dict[str, float]:
     """From a run's result file: the largest sinkage of the whole run, the sinkage's trend
     over the averaging window (least squares, mm of sinkage per cm of travel), the pile the
-    wheel pushes (the free surface's highest point ahead of the axle) and the rut behind
+    wheel pushes (the free surface's highest point ahead of the wheel's front, R or R + h
+    ahead of the axle) and the rut behind
     it (the surface's mean at 2 to 3 R behind), both from the settled surface, averaged
     over the window in the wheel's frame (``cg_surface_height``)."""
     import numpy as np
@@ -171,10 +172,11 @@ def track(result: Path, summary: dict[str, float]) -> dict[str, float]:
         x = ds["cg_x"].values
         h = ds["cg_surface_height"].values - surface
     behind = (x < -2 * RADIUS) & (x > -3 * RADIUS)
+    front = float(_si(str(WHEELS[wheel].get("intruder.grouser_height", "0 m"))))
     return {
         "sinkage_max": float(sink.max()),
         "sinkage_trend": float(slope * 1e3 / 1e2),
-        "pile": float(np.nanmax(h[x > 0.0])),
+        "pile": float(np.nanmax(h[x > RADIUS + front])),
         "rut": float(np.nanmean(h[behind])),
     }
 
@@ -208,6 +210,13 @@ def seed_stats(values: list[float]) -> tuple[float, float]:
         return mean, math.nan
     var = sum((v - mean) ** 2 for v in values) / (n - 1)
     return mean, math.sqrt(var / n)
+
+
+def _si(text: str) -> float:
+    """A length such as "4 mm" in metres."""
+    from graindrag.units import to_si
+
+    return float(to_si(text, "m"))
 
 
 def omega_of(slip: float) -> float:
