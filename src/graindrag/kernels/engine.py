@@ -17,6 +17,10 @@ One step of :func:`advance` (the order is the contract the rest of graindrag rel
    :func:`advance` call it is fused with the first half kick of the next step (one memory
    pass, the same arithmetic: :func:`_kicks_drift`).
 
+Further bodies (``[[body]]``, :mod:`.bodies`) come after the intruder in steps 1 and 3: they
+drift and kick by the intruder's own motion functions and meet grains through its contact
+function; the loop stops with ``BODY_CONTACT`` when two bodies' bounding circles meet.
+
 Velocities are synchronised with positions at the end of each :func:`advance` call. Gravity
 enters as an acceleration, so ``frc`` holds contact forces only. Inside a call the loop works
 on per-grain rows ``gr`` (``layout.G_X`` ...: one 64-byte cache line per grain), copied from
