@@ -313,9 +313,11 @@ class Simulation:
                 "(its history keeps one slot per grain for one body); use coulomb or regularized"
             )
 
-    def _pack_body_motions(self) -> None:
-        """``bmpar``: each further body's motion vector, rows padded to the longest."""
-        vectors = [m.vector() for m in self.body_motions]
+    def _pack_body_motions(self, vectors: list[np.ndarray] | None = None) -> None:
+        """``bmpar``: each further body's motion vector (default: fresh from its motion), rows
+        padded to the longest."""
+        if vectors is None:
+            vectors = [m.vector() for m in self.body_motions]
         width = max([v.size for v in vectors], default=0)
         self.bmpar = np.zeros((len(vectors), width))
         for k, v in enumerate(vectors):
@@ -619,10 +621,7 @@ class Simulation:
         sizes = [m.vector().size for m in self.body_motions]
         vectors = [self.bmpar[j, : sizes[j]] for j in range(len(sizes))]  # clocks kept
         vectors[k] = _start_motion(self.bist[k], motion, velocity, spin)
-        width = max(v.size for v in vectors)
-        self.bmpar = np.zeros((len(vectors), width))
-        for j, v in enumerate(vectors):
-            self.bmpar[j, : v.size] = v
+        self._pack_body_motions(vectors)
 
     def _body_row(self, body: int) -> int:
         if not 1 <= body <= len(self.bodies):

@@ -26,7 +26,7 @@ import numpy as np
 from . import layout as lay
 from .body import intruder_forces
 from .motion import intruder_first_half, intruder_second_half
-from .neighbors import build_intruder_list
+from .neighbors import candidates_stale, intruder_candidates
 
 
 @nb.njit(cache=True)
@@ -46,20 +46,10 @@ def bodies_second_half(bist, bmpar, dt, g):
 @nb.njit(cache=True)
 def bodies_candidates(gr, bist, breach, blists, stats, iskin, maxdisp, every):
     """Rebuild the candidate list of each further body that needs it (all when ``every``,
-    after a grain-list rebuild), on the rule of the first body: its own displacement plus
-    the grains' since the grain list was built may not exceed the intruder skin."""
-    n = gr.shape[0]
+    after a grain-list rebuild), on the first body's rule (:func:`.neighbors.candidates_stale`)."""
     for b in range(bist.shape[0]):
-        ist = bist[b]
-        if not every:
-            moved = math.hypot(ist[lay.I_X] - ist[lay.I_XREF], ist[lay.I_Y] - ist[lay.I_YREF])
-            if moved + maxdisp + ist[lay.I_DISP0] <= iskin:
-                continue
-        blists[b] = build_intruder_list(gr, n, ist[lay.I_X], ist[lay.I_Y], breach[b], iskin)
-        ist[lay.I_XREF] = ist[lay.I_X]
-        ist[lay.I_YREF] = ist[lay.I_Y]
-        ist[lay.I_DISP0] = maxdisp
-        stats[lay.S_INTRUDER_REBUILDS] += 1
+        if every or candidates_stale(bist[b], maxdisp, iskin):
+            blists[b] = intruder_candidates(gr, bist[b], stats, breach[b], iskin, maxdisp)
 
 
 @nb.njit(cache=True)

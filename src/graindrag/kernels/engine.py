@@ -115,7 +115,12 @@ from .layout import (  # noqa: F401 (PAR_*, OPT_*: re-exported, the engine's par
     TQ,
 )
 from .motion import intruder_first_half, intruder_second_half
-from .neighbors import build_intruder_list, chunk_bounds, rebuild_grain_list
+from .neighbors import (
+    candidates_stale,
+    chunk_bounds,
+    intruder_candidates,
+    rebuild_grain_list,
+)
 from .pair import PAIR_BLOCK, pair_forces  # noqa: F401 (PAIR_BLOCK: re-exported)
 from .spring import intruder_forces_spring, pack_pairs, unpack_pairs, wall_forces_spring
 from .verlet import drift, kicks, undo_kick_drift
@@ -231,18 +236,6 @@ def _first_bad(gr, bad, diag):
             diag[D_VALUE] = math.sqrt(gr[b, G_VX] ** 2 + gr[b, G_VY] ** 2)
             return NONFINITE
     return OK
-
-
-@nb.njit(cache=True)
-def _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp):
-    """Rebuild the intruder's candidate list; remember where and how far grains had moved."""
-    n = gr.shape[0]
-    ilist = build_intruder_list(gr, n, ist[I_X], ist[I_Y], reach, iskin)
-    ist[I_XREF] = ist[I_X]
-    ist[I_YREF] = ist[I_Y]
-    ist[I_DISP0] = maxdisp
-    stats[S_INTRUDER_REBUILDS] += 1
-    return ilist
 
 
 @nb.njit(cache=True)
@@ -371,7 +364,7 @@ def _relist(gr, fz, frc, ids, ref, pairs, seg, ist, cp, opt, par, stats, freeze,
     if opt[OPT_WALLS] == 1:
         wl = wall_candidates(gr, nm, par[PAR_WIDTH], par[PAR_SKIN])
     if opt[OPT_INTRUDER] == 1:
-        ilist = _intruder_candidates(gr, ist, stats, par[PAR_IREACH], par[PAR_ISKIN], 0.0)
+        ilist = intruder_candidates(gr, ist, stats, par[PAR_IREACH], par[PAR_ISKIN], 0.0)
         if bist.shape[0] > 0:
             bodies_candidates(gr, bist, breach, blists, stats, par[PAR_ISKIN], 0.0, True)
     return pairs, nm, bnd, wl, ilist, hist
@@ -441,7 +434,7 @@ def _steps(
     if has_walls:
         wl = wall_candidates(gr, nm, width, skin)
     if has_intruder:
-        ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
+        ilist = intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
         if nbody > 0:
             bodies_candidates(gr, bist, breach, blists, stats, iskin, maxdisp, True)
     if init:
@@ -494,9 +487,8 @@ def _steps(
             maxdisp = 0.0
             relisted = has_intruder
         elif has_intruder:
-            moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
-            if moved + maxdisp + ist[I_DISP0] > iskin:
-                ilist = _intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
+            if candidates_stale(ist, maxdisp, iskin):
+                ilist = intruder_candidates(gr, ist, stats, reach, iskin, maxdisp)
                 relisted = True
             if nbody > 0:
                 bodies_candidates(gr, bist, breach, blists, stats, iskin, maxdisp, False)

@@ -15,7 +15,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .layout import G_R, G_X, G_Y, N_G
+from .layout import G_R, G_X, G_Y, I_DISP0, I_X, I_XREF, I_Y, I_YREF, N_G, S_INTRUDER_REBUILDS
 
 
 @nb.njit(cache=True)
@@ -214,3 +214,24 @@ def build_intruder_list(gr, n, ix, iy, reach, skin):
             out[k] = i
             k += 1
     return out
+
+
+@nb.njit(cache=True)
+def intruder_candidates(gr, ist, stats, reach, iskin, maxdisp):
+    """Rebuild a body's candidate list (state ``ist``, bounding radius ``reach``); remember
+    where it was and how far the grains had moved."""
+    n = gr.shape[0]
+    ilist = build_intruder_list(gr, n, ist[I_X], ist[I_Y], reach, iskin)
+    ist[I_XREF] = ist[I_X]
+    ist[I_YREF] = ist[I_Y]
+    ist[I_DISP0] = maxdisp
+    stats[S_INTRUDER_REBUILDS] += 1
+    return ilist
+
+
+@nb.njit(cache=True)
+def candidates_stale(ist, maxdisp, iskin):
+    """Whether a body's candidate list may miss a grain: its own displacement plus the grains'
+    since the list was built exceed the intruder skin."""
+    moved = math.hypot(ist[I_X] - ist[I_XREF], ist[I_Y] - ist[I_YREF])
+    return moved + maxdisp + ist[I_DISP0] > iskin
